@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 RESULTS ?= results
 
-.PHONY: demo test venv bench bench-hil bench-bags clean
+.PHONY: demo test lint venv bench bench-hil bench-bags clean
 
 venv: $(STAMP)
 
@@ -37,7 +37,18 @@ demo: $(STAMP)
 	@echo "                                       (lockstep; params.yaml, logs/ of each node)"
 	@echo "  $(RESULTS)/hil_lockstep/bag/         the run recorded as a rosbag2 MCAP bag (Foxglove: bags/README.md)"
 
-test: $(STAMP)
+# ruff over everything; mypy where types help (the core's tables, registry and drivers; the assembler)
+LINT_PATHS := src riser_plant riser_controller riser_msgs_py tests bench
+MYPY_MODULES := src/riser_core/names.py src/riser_core/registry.py src/riser_core/layouts.py src/riser_core/params.py \
+	src/riser_core/controllers.py src/riser_core/actuator.py src/riser_core/simulation.py src/riser_core/metrics.py \
+	src/riser_core/outputs.py src/riser_core/_cache.py src/riser_core/loads.py src/riser_core/errors.py \
+	riser_plant/riser_plant/assemble.py
+
+lint: $(STAMP)
+	$(BIN)/ruff check $(LINT_PATHS)
+	$(BIN)/mypy $(MYPY_MODULES)
+
+test: lint
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP)

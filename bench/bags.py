@@ -26,26 +26,26 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from bag_helpers import VENV_BIN, ros_env, ros_node, start, stop, wait_for_text  # noqa: E402
-from riser_core import bagio  # noqa: E402
+from riser_plant import rosbag2  # noqa: E402
 
 FAST = ("/riser/sensors/displacement", "/riser/sensors/slope", "/riser/sensors/shear", "/riser/command",
         "/riser/thrust")
 
 
-def hil_record(tmp: Path, duration: float, domain: int) -> bagio.Bag:
+def hil_record(tmp: Path, duration: float, domain: int) -> rosbag2.Bag:
     out = tmp / "run"
     subprocess.run([str(VENV_BIN / "riser-hil"), "--mode", "lockstep", "--controller", "adaptive_inverse_sd",
                     "--control-period", "0.001", "--duration", str(duration), "--out", str(out), "--no-figures",
                     "--record", str(out / "bag")], cwd=tmp, env=ros_env(domain, tmp), check=True,
                    capture_output=True, timeout=600)
-    bag = bagio.open_bag(out / "bag")
+    bag = rosbag2.open_bag(out / "bag")
     wall = (bag.end_ns - bag.start_ns) / 1e9
     samples = int(round(duration * 1000))
     print(f"\n## 1. riser-hil --record, lockstep 1 kHz, {duration:g} s simulated, {wall:.2f} s wall")
     print(f"recorded {bag.count} messages in {wall:.2f} s: {bag.count / wall:,.0f} msg/s "
           f"(1 kHz topics: {sum(bag.topics[t].count for t in FAST) / wall:,.0f} msg/s)")
     for topic in FAST + ("/clock",):
-        stamps = sorted({bagio.stamp_ns(m) for _, m in bag.decoded(topic)})
+        stamps = sorted({rosbag2.stamp_ns(m) for _, m in bag.decoded(topic)})
         first = stamps[0] // 1_000_000
         missing = (samples - first) - len([s for s in stamps if s < samples * 1_000_000])
         print(f"  {topic:<30} {bag.topics[topic].count:>7} msgs, samples {first}..{stamps[-1] // 1_000_000}, "
@@ -78,7 +78,7 @@ def burst(tmp: Path, count: int, domain: int) -> None:
             spin(1.0)
     finally:
         stop(rec)
-    bag = bagio.open_bag(tmp / "burst")
+    bag = rosbag2.open_bag(tmp / "burst")
     got = bag.topics[c.COMMAND].count
     rec_wall = (bag.end_ns - bag.start_ns) / 1e9
     print(f"\n## 2. burst into riser-bag record: {count} WrenchStamped published in {pub_wall:.2f} s "
@@ -86,7 +86,7 @@ def burst(tmp: Path, count: int, domain: int) -> None:
     print(f"recorded {got} ({got / max(rec_wall, 1e-9):,.0f} msg/s over {rec_wall:.2f} s), lost {count - got}")
 
 
-def play_timing(tmp: Path, bag: bagio.Bag, domain: int) -> None:
+def play_timing(tmp: Path, bag: rosbag2.Bag, domain: int) -> None:
     from geometry_msgs.msg import WrenchStamped
 
     from riser_msgs_py import contract as c

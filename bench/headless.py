@@ -44,8 +44,8 @@ def main() -> None:
                               ("uncontrolled", "none")):
         params = load_params(sets=[f"control.controller={controller}"])
         run(Scenario(params, 0.1))  # warm-up: load or build the compiled kernels
-        wall = best_of(lambda: run(Scenario(params, args.duration)), args.repeats)
-        np_wall = best_of(lambda: run_reference(Scenario(params, args.numpy_duration)), 1)
+        wall = best_of(lambda p=params: run(Scenario(p, args.duration)), args.repeats)
+        np_wall = best_of(lambda p=params: run_reference(Scenario(p, args.numpy_duration)), 1)
         fast = args.duration / wall
         slow = args.numpy_duration / np_wall
         rows.append((label, fast, slow))

@@ -18,7 +18,8 @@ setup(
     zip_safe=True,
     maintainer="riser-twin maintainers",
     maintainer_email="riser-twin@example.com",
-    description="The boundary controller node (controller): backward-difference estimation, the adaptive laws and the backlash inverse of riser_core.",
+    description=("The boundary controller node (controller): backward-difference estimation, the "
+                 "adaptive laws and the backlash inverse of riser_core."),
     license="Apache-2.0",
     entry_points={
         "console_scripts": [

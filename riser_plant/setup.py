@@ -7,7 +7,7 @@ package_name = "riser_plant"
 setup(
     name=package_name,
     version="0.1.0",
-    packages=[package_name],
+    packages=[package_name, package_name + ".rosbag2"],
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
@@ -18,7 +18,8 @@ setup(
     zip_safe=True,
     maintainer="riser-twin maintainers",
     maintainer_email="riser-twin@example.com",
-    description="The FD vessel-riser plant node (plant), the simulated backlash thruster (backlash_actuator, a lifecycle node and the template for a real driver), the riser-hil launcher and the launch file.",
+    description=("The FD vessel-riser plant node (plant), the simulated backlash thruster (backlash_actuator, a lifecycle node "
+                 "and the template for a real driver), the riser-hil launcher and the launch file."),
     license="Apache-2.0",
     entry_points={
         "console_scripts": [

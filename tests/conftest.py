@@ -1,4 +1,4 @@
-"""Shared fixtures: the paper parameters and small scenario builders."""
+"""Shared fixtures. Helper functions live in helpers.py (and rosutil.py, bag_helpers.py, exact_beam.py)."""
 from __future__ import annotations
 
 import sys
@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))  # exact_beam and other test helpers
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # helpers, exact_beam and the other test modules
 
 from riser_core.params import load_params  # noqa: E402
 
@@ -14,8 +14,3 @@ from riser_core.params import load_params  # noqa: E402
 @pytest.fixture
 def paper_params():
     return load_params()
-
-
-def params_with(*sets: str, **kw):
-    """Paper parameters with `--set`-style overrides."""
-    return load_params(sets=list(sets), **kw)

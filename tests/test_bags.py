@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from bag_helpers import VENV_BIN, ros_env, ros_node, start, stop, wait_for_text
-from riser_core import bagio
+from riser_plant import rosbag2
 from riser_core.outputs import read_trace
 
 REPO = Path(__file__).resolve().parents[1]
@@ -28,8 +28,8 @@ def riser_bag(*args: str, env: dict | None = None, timeout: float = 120) -> subp
                           timeout=timeout)
 
 
-def commands(bag: bagio.Bag) -> list[tuple[int, float]]:
-    return [(bagio.stamp_ns(m), m.wrench.force.x) for _, m in bag.decoded("/riser/command")]
+def commands(bag: rosbag2.Bag) -> list[tuple[int, float]]:
+    return [(rosbag2.stamp_ns(m), m.wrench.force.x) for _, m in bag.decoded("/riser/command")]
 
 
 @pytest.fixture(scope="module")
@@ -42,7 +42,7 @@ def hil_run(tmp_path_factory):
                            "--record", str(out / "bag")], cwd=tmp, env=ros_env(160, tmp), capture_output=True,
                           text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
-    return out, bagio.open_bag(out / "bag")
+    return out, rosbag2.open_bag(out / "bag")
 
 
 def test_hil_record_has_every_message(hil_run):
@@ -51,15 +51,15 @@ def test_hil_record_has_every_message(hil_run):
     assert set(bag.topics) == set(ALL)
     samples = 3000
     for topic in (*SENSORS, "/riser/command", "/riser/thrust"):
-        stamps = [bagio.stamp_ns(m) for _, m in bag.decoded(topic)]
+        stamps = [rosbag2.stamp_ns(m) for _, m in bag.decoded(topic)]
         assert sorted(set(stamps)) == [k * 1_000_000 for k in range(samples)], topic  # every sample, from 0 on
     # one thrust per command (re-sent samples are answered again), and what riser-hil received is in the bag
     assert bag.topics["/riser/thrust"].count == bag.topics["/riser/command"].count
     trace = read_trace(out / "trace.csv")
-    state = {bagio.stamp_ns(m) / 1e9: dict(zip(m.name, m.position)) for _, m in bag.decoded("/riser/plant/state")}
+    state = {rosbag2.stamp_ns(m) / 1e9: dict(zip(m.name, m.position)) for _, m in bag.decoded("/riser/plant/state")}
     assert sorted(state) == list(trace["t"])
     assert [state[t]["p_tip"] for t in trace["t"]] == list(trace["p_tip"])
-    assert (bag.params_file is not None and bag.custom_data.get("riser_params") == bagio.PARAMS_FILE
+    assert (bag.params_file is not None and bag.custom_data.get("riser_params") == rosbag2.PARAMS_FILE
             and bag.params_file.read_text() == (out / "params.yaml").read_text())
 
 
@@ -117,6 +117,7 @@ def publish_commands(node, spin, count: int, period: float, stop_at=None) -> lis
     from sensor_msgs.msg import JointState
 
     from riser_msgs_py import contract as c
+    from riser_msgs_py import monitoring as mon
     from riser_msgs_py import convert as cv
 
     pub = node.create_publisher(WrenchStamped, c.COMMAND, c.QOS_CONTROL)
@@ -128,7 +129,7 @@ def publish_commands(node, spin, count: int, period: float, stop_at=None) -> lis
         value = 1e6 * math.sin(0.01 * k) + k * 1e-9
         pub.publish(cv.wrench_msg(value, ns))
         if k % 50 == 0:
-            pub_state.publish(cv.joint_state(c.PLANT_STATE_FIELDS, (value, 0.5, -1e-7, k, 2.0, k), ns))
+            pub_state.publish(cv.joint_state(mon.PLANT_STATE_FIELDS, (value, 0.5, -1e-7, k, 2.0, k), ns))
         sent.append((ns, value))
         if stop_at is not None and stop_at(k):
             break
@@ -153,9 +154,9 @@ def test_record_info_and_read_back_every_message(tmp_path):
     rows = {line.split()[0]: line.split()[1:3] for line in info.stdout.splitlines() if line.startswith("  /")}
     assert rows["/riser/command"] == ["geometry_msgs/msg/WrenchStamped", str(len(sent))]
     assert rows["/riser/plant/state"] == ["sensor_msgs/msg/JointState", str(len(range(0, len(sent), 50)))]
-    bag = bagio.open_bag(bag_path)
+    bag = rosbag2.open_bag(bag_path)
     assert commands(bag) == sent
-    states = [(bagio.stamp_ns(m), list(m.name), list(m.position)) for _, m in bag.decoded("/riser/plant/state")]
+    states = [(rosbag2.stamp_ns(m), list(m.name), list(m.position)) for _, m in bag.decoded("/riser/plant/state")]
     assert [s[0] for s in states] == [ns for k, (ns, _) in enumerate(sent) if k % 50 == 0]
     assert states[1][1] == ["p_tip", "slope", "shear3", "tau", "d", "sample"] and states[1][2][1:] == [0.5, -1e-7, 50, 2.0, 50]
     from riser_msgs_py.contract import QOS_CONTROL
@@ -187,7 +188,7 @@ def test_sigkilled_recorder_loses_at_most_the_last_second(tmp_path):
     finally:
         rec.stop()
     assert "ns" in killed_at
-    broken = bagio.open_bag(bag_path)
+    broken = rosbag2.open_bag(bag_path)
     assert not broken.complete and broken.problem
     got = commands(broken)
     assert got == sent[:len(got)]  # a prefix of what was sent, nothing garbled
@@ -196,7 +197,7 @@ def test_sigkilled_recorder_loses_at_most_the_last_second(tmp_path):
     assert info.returncode == 0 and "INCOMPLETE" in info.stdout
     fixed = riser_bag("recover", str(bag_path))
     assert fixed.returncode == 0, fixed.stderr
-    bag = bagio.open_bag(bag_path)
+    bag = rosbag2.open_bag(bag_path)
     assert bag.complete and commands(bag) == got
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
@@ -238,14 +239,14 @@ def test_truncated_bag_is_readable_and_recoverable(tmp_path):
     cut = tmp_path / "cut"
     cut.mkdir()
     (cut / "cut_0.mcap").write_bytes(data[: len(data) * 2 // 3])
-    full = bagio.open_bag(REFERENCE)
-    partial = bagio.open_bag(cut)
+    full = rosbag2.open_bag(REFERENCE)
+    partial = rosbag2.open_bag(cut)
     assert not partial.complete and 0 < partial.count < full.count
     assert list(partial.messages()) == list(full.messages())[: partial.count]
     out = riser_bag("export", str(cut), "--out", str(tmp_path / "csv"), "--no-figures")
     assert out.returncode == 0 and "warning" in out.stderr
     assert riser_bag("recover", str(cut)).returncode == 0
-    assert bagio.open_bag(cut).complete and (cut / "cut_0.mcap.truncated").is_file()
+    assert rosbag2.open_bag(cut).complete and (cut / "cut_0.mcap.truncated").is_file()
     assert "nothing to recover" in riser_bag("recover", str(cut)).stdout
 
 
@@ -264,7 +265,7 @@ def test_export_writes_csvs_and_the_figures(hil_run, tmp_path):
 
 
 def test_reference_bag(tmp_path):
-    bag = bagio.open_bag(REFERENCE)
+    bag = rosbag2.open_bag(REFERENCE)
     assert bag.complete and REFERENCE.joinpath("paper_lockstep_3s_0.mcap").stat().st_size < 5e6
     assert {t.name: t.msgtype for t in bag.topics.values()} == {
         **{s: "geometry_msgs/msg/Vector3Stamped" for s in SENSORS[1:]},
@@ -272,11 +273,11 @@ def test_reference_bag(tmp_path):
         "/riser/thrust": "geometry_msgs/msg/WrenchStamped", "/riser/profile": "nav_msgs/msg/Path",
         "/riser/plant/state": "sensor_msgs/msg/JointState", "/riser/controller/state": "sensor_msgs/msg/JointState",
         "/riser/plant/metrics": "sensor_msgs/msg/JointState", "/clock": "rosgraph_msgs/msg/Clock"}
-    thrust = {bagio.stamp_ns(m) for _, m in bag.decoded("/riser/thrust")}
+    thrust = {rosbag2.stamp_ns(m) for _, m in bag.decoded("/riser/thrust")}
     assert thrust == {k * 1_000_000 for k in range(3000)}
-    assert len({bagio.stamp_ns(m) for _, m in bag.decoded("/riser/plant/state")}) == 61
+    assert len({rosbag2.stamp_ns(m) for _, m in bag.decoded("/riser/plant/state")}) == 61
     first = next(m for _, m in bag.decoded("/riser/plant/state"))
-    assert bagio.stamp_ns(first) == 0 and dict(zip(first.name, first.position))["p_tip"] == pytest.approx(12 * math.sin(1), abs=1e-12)
+    assert rosbag2.stamp_ns(first) == 0 and dict(zip(first.name, first.position))["p_tip"] == pytest.approx(12 * math.sin(1), abs=1e-12)
     assert "controller: adaptive_inverse_sd" in bag.params_file.read_text()
     layout = (REPO / "bags" / "foxglove_layout.json").read_text()
     for path in ("/riser/plant/state.position[0]", "/riser/command.wrench.force.x", "/riser/thrust.wrench.force.x",

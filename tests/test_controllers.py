@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import params_with
+from helpers import params_with
 from riser_core.errors import ConfigError
 from riser_core.simulation import Scenario, run
 

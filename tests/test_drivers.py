@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import params_with
-from riser_core import kernels as k
+from helpers import params_with
+from riser_core.layouts import METRICS
 from riser_core.reference import run_reference
 from riser_core.simulation import Scenario, run
 
@@ -57,4 +57,4 @@ def test_sample_by_sample_driver_reproduces_the_fused_loop_bit_for_bit(controlle
     assert np.array_equal(tips[::every], fused.column("p_tip")[:-1])
     assert np.array_equal(plant.p, fused.field[-1])
     assert ctrl.snapshot() == fused.metrics.final_estimates  # every estimate, bit for bit
-    assert plant.track[k.K_MAX_TIP] == fused.metrics.max_abs_p_tip
+    assert plant.track[METRICS["max_abs_p_tip"]] == fused.metrics.max_abs_p_tip

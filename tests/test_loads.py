@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import params_with
+from helpers import params_with
 from riser_core import kernels as k
 from riser_core.fd import Grid, Riser
 from riser_core.loads import CurrentLoad, VesselDisturbance

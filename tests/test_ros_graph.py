@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import params_with
+from helpers import params_with
 from rosutil import REPO, node_cmd, pid_alive, ros_env, start, stop, wait_for
-from riser_core.controllers import Actuator
+from riser_core.actuator import Actuator
 from riser_core.outputs import read_trace
 from riser_core.params import merge, to_ros_yaml
 from riser_core.simulation import Scenario, run

@@ -12,32 +12,28 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from riser_core.controllers import Controller
-from riser_core.errors import RiserError
-from riser_core.params import default_params, merge
+from riser_core.layouts import CONTROLLER_SIGNALS
 from riser_core.simulation import steps_in
 from riser_msgs_py import contract as c
 from riser_msgs_py import convert as cv
-from riser_msgs_py.node_utils import declare_flat_params, refuse_runtime_changes, run_node
+from riser_msgs_py import monitoring as mon
+from riser_msgs_py.node_utils import load_params, refuse_runtime_changes, run_node, startup, warm_up
 
 
 class ControllerNode(Node):
-    def __init__(self) -> None:
-        super().__init__("controller")
-        try:
-            params = merge(default_params(), declare_flat_params(self, default_params()), "controller parameters")
+    def __init__(self, node_name: str = "controller", **kwargs) -> None:
+        super().__init__(node_name, **kwargs)
+        with startup(self):
+            params = load_params(self, "controller parameters")
             dt = float(params["grid.dt"])
             n_ctrl = steps_in(float(params["control.period"]), dt, "control.period")
             self.period_ns = cv.seconds_to_ns(n_ctrl * dt)
             self.controller = Controller(params["control.controller"], params, n_ctrl * dt)
-            # load the compiled kernels now (numba reads its cache on first call), not at sample 0
-            Controller(params["control.controller"], params, n_ctrl * dt).update(0.0, 0.0, 0.0)
+            warm_up(self.controller)
             n_out = steps_in(float(params["output.period"]), dt, "output.period")
             self.out_every_ns = cv.seconds_to_ns(n_out * dt)
             duration = float(params["hil.duration"])
             self.last_sample_ns = cv.seconds_to_ns(duration) - self.period_ns if duration > 0 else -1
-        except RiserError as exc:
-            self.get_logger().fatal(str(exc))
-            raise SystemExit(2) from exc
         refuse_runtime_changes(self)
         self.pending: dict[int, list] = {}  # stamp -> [p(w), p'(w), p'''(w)] as they arrive
         self.last_ns = -1
@@ -68,9 +64,9 @@ class ControllerNode(Node):
         self.max_abs_gamma = max(self.max_abs_gamma, abs(gamma))
         self.pub_cmd.publish(cv.set_wrench(self.msg_cmd, gamma, ns))
         if ns % self.out_every_ns == 0 or ns == self.last_sample_ns:
-            snap = self.controller.snapshot()
-            values = [snap[f] for f in c.CONTROLLER_STATE_FIELDS if f != "max_abs_gamma"] + [self.max_abs_gamma]
-            self.pub_state.publish(cv.joint_state(c.CONTROLLER_STATE_FIELDS, values, ns))
+            snap = self.controller.snapshot()  # gamma and the logged state: monitoring.CONTROLLER_STATE_FIELDS
+            values = [*(snap[f] for f in CONTROLLER_SIGNALS), self.max_abs_gamma]
+            self.pub_state.publish(cv.joint_state(mon.CONTROLLER_STATE_FIELDS, values, ns))
 
 
 def main(args=None) -> int:

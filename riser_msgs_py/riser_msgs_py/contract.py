@@ -39,9 +39,11 @@ CLOCK = "/clock"  # rosgraph_msgs/Clock: the plant's simulation time
 # ---- monitoring (output period, default 0.05 s) ----
 PROFILE = "/riser/profile"  # nav_msgs/Path, frame "riser": pose i position x = p(s_i,t) [m], z = s_i - w [m]
 #                             (z = 0 at the vessel, -w at the sea bed), orientation identity
-PLANT_STATE = "/riser/plant/state"  # sensor_msgs/JointState: name = PLANT_STATE_FIELDS, position = values
-CONTROLLER_STATE = "/riser/controller/state"  # sensor_msgs/JointState: name = CONTROLLER_STATE_FIELDS
-PLANT_METRICS = "/riser/plant/metrics"  # sensor_msgs/JointState: name = METRIC_FIELDS (latched, at the end
+# The three JointState topics carry a named vector (name = the fields, position = the values); their fields
+# and units are the core's names tables, listed in monitoring.py (which needs riser_core; this module does not).
+PLANT_STATE = "/riser/plant/state"  # sensor_msgs/JointState: monitoring.PLANT_STATE_FIELDS
+CONTROLLER_STATE = "/riser/controller/state"  # sensor_msgs/JointState: monitoring.CONTROLLER_STATE_FIELDS
+PLANT_METRICS = "/riser/plant/metrics"  # sensor_msgs/JointState: monitoring.METRIC_FIELDS (latched, at the end
 #                                         of a run and at every output period)
 
 # A monitor (riser-hil, a recorder; the plant waits for hil.expected_monitors of them before sample 0)
@@ -51,20 +53,7 @@ SENSOR_TOPICS = (SENSOR_DISPLACEMENT, SENSOR_SLOPE, SENSOR_SHEAR)
 RISER_TOPICS = (SENSOR_DISPLACEMENT, SENSOR_SLOPE, SENSOR_SHEAR, COMMAND, THRUST, PROFILE, PLANT_STATE,
                 CONTROLLER_STATE, PLANT_METRICS)
 
-PLANT_STATE_FIELDS = ("p_tip", "slope", "shear3", "tau", "d", "sample")  # m, -, 1/m^2, N, N, index
-PLANT_STATE_UNITS = ("m", "1", "1/m^2", "N", "N", "1")
-CONTROLLER_STATE_FIELDS = ("gamma", "x", "tau_d", "alpha", "lambda_hat", "D_hat", "T_hat", "EI_hat", "d_a_hat",
-                           "m_hat", "xi", "max_abs_gamma")  # max_abs_gamma: running max |gamma| of the run
-CONTROLLER_STATE_UNITS = ("N", "m/s", "N", "N", "1", "N", "N", "N m^2", "N s/m", "kg", "m/s", "N")
-METRIC_FIELDS = ("t", "max_abs_p", "max_abs_p_tip", "last_out_of_band", "band", "rms_t0", "rms_sum",
-                 "rms_time", "int_tau2", "max_abs_tau", "max_abs_gamma", "late_samples", "samples",
-                 "latency_p50", "latency_p99", "latency_max", "latency_mean", "wall", "done")
-# latency: wall time from publishing a sample's sensors to receiving its thrust; wall: since the plant started;
-# done: 0 running, 1 finished, 2 stopped because the loop diverged
-METRIC_UNITS = ("s", "m", "m", "s", "m", "s", "m^2 s", "s", "N^2 s", "N", "N", "1", "1", "s", "s", "s", "s", "s",
-                "1")
-
-UNITS = {
+UNITS = {  # the control loop's topics; the monitoring topics' fields and units: monitoring.py
     SENSOR_DISPLACEMENT: "point.x: m",
     SENSOR_SLOPE: "vector.x: 1 (dp/ds)",
     SENSOR_SHEAR: "vector.x: 1/m^2 (d3p/ds3); vector.y: N (EI d3p/ds3)",
@@ -72,9 +61,6 @@ UNITS = {
     THRUST: "wrench.force.x: N",
     CLOCK: "s",
     PROFILE: "poses[i].pose.position.x: m; .z: m (s - w)",
-    PLANT_STATE: dict(zip(PLANT_STATE_FIELDS, PLANT_STATE_UNITS)),
-    CONTROLLER_STATE: dict(zip(CONTROLLER_STATE_FIELDS, CONTROLLER_STATE_UNITS)),
-    PLANT_METRICS: dict(zip(METRIC_FIELDS, METRIC_UNITS)),
 }
 
 # Control-loop topics: reliable (lockstep must not lose a sample), and transient-local with 1000 samples

@@ -1,7 +1,7 @@
 """Conversions between SI values and the contract's messages (contract.py), and small node utilities."""
 from __future__ import annotations
 
-from typing import Iterable, Sequence
+from collections.abc import Iterable, Sequence
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PointStamped, PoseStamped, Vector3Stamped, WrenchStamped

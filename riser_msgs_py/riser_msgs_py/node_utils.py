@@ -2,7 +2,9 @@
 from __future__ import annotations
 
 import sys
-from typing import Callable
+from contextlib import contextmanager
+from typing import NoReturn
+from collections.abc import Callable, Iterator
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -40,6 +42,40 @@ def declare_flat_params(node: Node, defaults: dict) -> dict:
         param = node.declare_parameter(key, value, ParameterDescriptor(dynamic_typing=True))
         out[key] = list(param.value) if isinstance(value, list) else param.value
     return out
+
+
+def load_params(node: Node, source: str) -> dict:
+    """Declare every parameter of the single paper.yaml on `node` and return them merged and type-checked.
+
+    Raises riser_core's ConfigError naming a wrong key or type (use inside `startup`)."""
+    from riser_core.params import default_params, merge
+
+    defaults = default_params()
+    return merge(defaults, declare_flat_params(node, defaults), source)
+
+
+def fatal(node: Node, message: str) -> NoReturn:
+    """Log a fatal start-up error as one line and end the node with exit status 2 (bad input)."""
+    node.get_logger().fatal(message)
+    raise SystemExit(2)
+
+
+@contextmanager
+def startup(node: Node) -> Iterator[None]:
+    """Set-up code of a node: a riser_core error (bad parameter, unstable grid ...) becomes `fatal`."""
+    from riser_core.errors import RiserError
+
+    try:
+        yield
+    except RiserError as exc:
+        fatal(node, str(exc))
+
+
+def warm_up(*objects) -> None:
+    """Load the compiled kernels of these core objects now (numba reads its cache on first call, ~0.1 s
+    each), so that the first sample does not pay for it."""
+    for obj in objects:
+        obj.warm_up()
 
 
 def refuse_runtime_changes(node: Node) -> None:

@@ -14,18 +14,21 @@ import time
 from geometry_msgs.msg import WrenchStamped
 from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
 
-from riser_core.controllers import Actuator
-from riser_core.errors import RiserError
-from riser_core.params import default_params, merge
+from riser_core.actuator import Actuator
+from riser_core.errors import ConfigError, RiserError
 from riser_msgs_py import contract as c
 from riser_msgs_py import convert as cv
-from riser_msgs_py.node_utils import declare_flat_params, refuse_runtime_changes, run_node
+from riser_msgs_py.node_utils import load_params, refuse_runtime_changes, run_node, startup, warm_up
 
 
 class BacklashActuatorNode(LifecycleNode):
-    def __init__(self) -> None:
-        super().__init__("backlash_actuator")
-        self.params = merge(default_params(), declare_flat_params(self, default_params()), "actuator parameters")
+    def __init__(self, node_name: str = "backlash_actuator", **kwargs) -> None:
+        super().__init__(node_name, **kwargs)
+        with startup(self):
+            self.params = load_params(self, "actuator parameters")
+            Actuator.from_params(self.params)  # a bad backlash is a start-up error (exit 2), not a failed configure
+            if not float(self.params["hil.watchdog_timeout"]) > 0:
+                raise ConfigError(f"hil.watchdog_timeout must be > 0, got {self.params['hil.watchdog_timeout']}")
         refuse_runtime_changes(self)
         self.actuator: Actuator | None = None
         self.pub = None
@@ -43,11 +46,9 @@ class BacklashActuatorNode(LifecycleNode):
     # ---- lifecycle ----
     def on_configure(self, state: State) -> TransitionCallbackReturn:
         try:
-            self.actuator = Actuator(float(self.params["backlash.varrho"]), float(self.params["backlash.B"]))
-            Actuator(1.0, 0.0).update(0.0)  # load the compiled kernel now, not at the first command
+            self.actuator = Actuator.from_params(self.params)
+            warm_up(self.actuator)
             self.timeout = float(self.params["hil.watchdog_timeout"])
-            if not self.timeout > 0:
-                raise RiserError(f"hil.watchdog_timeout must be > 0, got {self.timeout}")
         except RiserError as exc:
             self.get_logger().error(str(exc))
             return TransitionCallbackReturn.FAILURE
@@ -107,7 +108,7 @@ class BacklashActuatorNode(LifecycleNode):
 
     def stop_thrust(self) -> None:
         if self.actuator is not None:
-            self.actuator.state[0] = 0.0  # the thruster is stopped: the play starts again from zero
+            self.actuator.reset()  # the thruster is stopped: the play starts again from zero
         self.last_tau = 0.0
         if self.pub is not None and self.active:
             self.pub.publish(cv.wrench_msg(0.0, self.get_clock().now().nanoseconds))

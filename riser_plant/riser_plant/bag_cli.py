@@ -10,16 +10,16 @@
 `record` and `play` run the `recorder` / `player` node in this process (ROS_DOMAIN_ID etc. from the
 environment); `info`, `export` and `recover` need no ROS. Bad input (a missing or corrupt bag, an unknown
 topic) is one line on stderr, exit status 2. Design notes (log time, compression, flushing, recovery):
-riser_core.bagio.
+riser_plant.rosbag2.
 """
 from __future__ import annotations
 
 import argparse
 import sys
 from pathlib import Path
-from typing import Sequence
+from collections.abc import Sequence
 
-from riser_core import bagio
+from riser_plant import rosbag2
 from riser_core.cli import EXIT_BAD_INPUT, ErrorParser
 from riser_core.errors import RiserError
 
@@ -64,12 +64,12 @@ def cmd_record(args: argparse.Namespace) -> int:
     from riser_plant import recorder_node
 
     if args.bag.exists():
-        raise bagio.BagError(f"{args.bag} exists already; a bag is never overwritten: choose a new path")
-    bagio.select_topics(recorder_node.RECORDABLE, args.topics, args.exclude)
+        raise rosbag2.BagError(f"{args.bag} exists already; a bag is never overwritten: choose a new path")
+    rosbag2.select_topics(recorder_node.RECORDABLE, args.topics, args.exclude)
     if args.params is not None and not args.params.is_file():
-        raise bagio.BagError(f"--params {args.params}: no such file")
+        raise rosbag2.BagError(f"--params {args.params}: no such file")
     if args.duration < 0:
-        raise bagio.BagError(f"--duration must be >= 0, got {args.duration:g}")
+        raise rosbag2.BagError(f"--duration must be >= 0, got {args.duration:g}")
     ros = ["-p", f"bag:={args.bag}", "-p", f"duration:={float(args.duration)}"]
     if args.topics:
         ros += ["-p", f"topics:={ros_list(args.topics)}"]
@@ -95,29 +95,46 @@ def cmd_play(args: argparse.Namespace) -> int:
 
 
 def cmd_info(args: argparse.Namespace) -> int:
-    print(bagio.info_text(bagio.open_bag(args.bag)))
+    print(rosbag2.info_text(rosbag2.open_bag(args.bag)))
     return 0
 
 
 def cmd_export(args: argparse.Namespace) -> int:
+    """A CSV per topic; for a recorded riser-hil run also its trace.csv, summary.json, field.npz and figures,
+    assembled exactly as riser-hil assembles them live (riser_plant.assemble)."""
     from riser_msgs_py import contract as c
 
-    bag = bagio.open_bag(args.bag)
-    topics = bagio.select_topics(list(bag.topics), args.topics, args.exclude)
+    bag = rosbag2.open_bag(args.bag)
+    topics = rosbag2.select_topics(list(bag.topics), args.topics, args.exclude)
     if bag.problem:
         print(f"riser-bag: warning: {bag.folder}: {bag.problem}; exporting its complete chunks", file=sys.stderr)
-    paths = bagio.export_csv(bag, args.out, topics)
-    if not args.no_figures:
-        from riser_core.figures import run_figures
-
-        label = f"bag {bag.folder.name}"
-        paths += run_figures(bagio.run_series(bag, c.PLANT_STATE, c.CONTROLLER_STATE, c.PROFILE), args.out, label)
+    paths = rosbag2.export_csv(bag, args.out, topics)
+    if c.PLANT_STATE in bag.topics:
+        paths += export_run(bag, args.out, figures=not args.no_figures)
     print(f"wrote {len(paths)} files to {args.out}/: {', '.join(p.name for p in paths)}")
     return 0
 
 
+def export_run(bag: rosbag2.Bag, out: Path, figures: bool) -> list[Path]:
+    """The recorded run as riser-hil's outputs (the bag's own parameter file, if it has one, in summary.json)."""
+    from riser_core.outputs import write_outputs
+    from riser_core.params import read_yaml
+
+    from riser_plant.assemble import assemble
+
+    params = read_yaml(bag.params_file) if bag.params_file else {}
+    result = assemble(rosbag2.run_rows(bag), params, rosbag2.profile_positions(bag), wall=float("nan"))
+    label = f"bag {bag.folder.name}"
+    paths = list(write_outputs(result, out, label, {"source_bag": str(bag.folder)}).values())
+    if figures:
+        from riser_core.figures import run_figures
+
+        paths += run_figures(result, out, label)
+    return paths
+
+
 def cmd_recover(args: argparse.Namespace) -> int:
-    bag, done = bagio.recover(args.bag)
+    bag, done = rosbag2.recover(args.bag)
     print(f"{bag.folder}: {done}; {bag.count} messages, {(bag.end_ns - bag.start_ns) / 1e9:.3f} s")
     return 0
 

@@ -22,17 +22,15 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Optional, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
-from riser_core import kernels as k
 from riser_core.cli import EXIT_BAD_INPUT, EXIT_DIVERGED, ErrorParser, add_scenario_args, resolve_params
 from riser_core.errors import RiserError
-from riser_core.metrics import compute_metrics
 from riser_core.params import merge, to_ros_yaml
-from riser_core.plant import new_track
 from riser_core.simulation import Result, Scenario
+from riser_plant.assemble import Rows, assemble
 from riser_plant.rt_tuning import CpuLatencyRequest, check_fifo, fifo_preexec, scheduling_of
 
 NODES = {  # node name -> (python module, extra parameters); the same graph as launch/hil.launch.py (GRAPH)
@@ -91,7 +89,7 @@ class Children:
 
 
 class Monitor:
-    """The launcher's own node: collects the monitoring topics into rows.
+    """The launcher's own node: collects the monitoring topics into `Rows` (riser_plant.assemble).
 
     The plant starts once enough nodes subscribe to its state (hil.expected_monitors), so the state
     subscription is made last, by `arm`, once every other monitoring subscription is matched: then no row
@@ -106,11 +104,7 @@ class Monitor:
         from riser_msgs_py import convert as cv
 
         self.node, self.c, self.cv, self.JointState = node, c, cv, JointState
-        self.plant_rows: dict[int, dict] = {}
-        self.ctrl_rows: dict[int, dict] = {}
-        self.profiles: dict[int, list[float]] = {}
-        self.metrics: Optional[dict] = None
-        self.last_t = 0.0
+        self.rows = Rows()
         self.gated = [node.create_subscription(JointState, c.CONTROLLER_STATE, self.on_ctrl, c.QOS_MONITOR),
                       node.create_subscription(PathMsg, c.PROFILE, self.on_profile, c.QOS_MONITOR),
                       node.create_subscription(JointState, c.PLANT_METRICS, self.on_metrics, c.QOS_LATCHED)]
@@ -124,60 +118,26 @@ class Monitor:
         return self.armed
 
     def on_plant(self, msg) -> None:
-        ns = self.cv.stamp_ns(msg.header.stamp)
-        self.plant_rows[ns] = self.cv.read_joint_state(msg)
-        self.last_t = max(self.last_t, ns / 1e9)
+        self.rows.plant[self.cv.stamp_ns(msg.header.stamp)] = self.cv.read_joint_state(msg)
 
     def on_ctrl(self, msg) -> None:
-        self.ctrl_rows[self.cv.stamp_ns(msg.header.stamp)] = self.cv.read_joint_state(msg)
+        self.rows.controller[self.cv.stamp_ns(msg.header.stamp)] = self.cv.read_joint_state(msg)
 
     def on_profile(self, msg) -> None:
-        self.profiles[self.cv.stamp_ns(msg.header.stamp)] = self.cv.read_profile(msg)[1]
+        self.rows.profiles[self.cv.stamp_ns(msg.header.stamp)] = self.cv.read_profile(msg)[1]
 
     def on_metrics(self, msg) -> None:
-        m = self.cv.read_joint_state(msg)
-        if self.metrics is None or m["t"] >= self.metrics["t"]:
-            self.metrics = m
+        self.rows.add_metrics(self.cv.read_joint_state(msg))
 
     @property
     def done(self) -> bool:
-        return self.metrics is not None and self.metrics["done"] > 0 and \
-            self.cv.seconds_to_ns(self.metrics["t"]) in self.plant_rows
+        m = self.rows.metrics
+        return m is not None and m["done"] > 0 and self.cv.seconds_to_ns(m["t"]) in self.rows.plant
 
 
-def assemble(mon: Monitor, params: dict, wall: float) -> Result:
-    """trace / field / metrics in riser-sim's layout from the rows received."""
-    times = sorted(mon.plant_rows)
-    ctrl_times = sorted(mon.ctrl_rows)
-    rows = []
-    for ns in times:
-        pr = mon.plant_rows[ns]
-        # the controller state in force at ns: its latest sample at or before ns
-        i = np.searchsorted(ctrl_times, ns, side="right") - 1
-        cr = mon.ctrl_rows[ctrl_times[i]] if i >= 0 else {}
-        rows.append([ns / 1e9, pr["p_tip"], pr["slope"], pr["shear3"], pr["tau"], cr.get("gamma", 0.0), pr["d"],
-                     cr.get("x", 0.0), cr.get("tau_d", 0.0), cr.get("alpha", 0.0), cr.get("lambda_hat", 0.0),
-                     cr.get("D_hat", 0.0), cr.get("T_hat", 0.0), cr.get("EI_hat", 0.0), cr.get("d_a_hat", 0.0),
-                     cr.get("m_hat", 0.0), cr.get("xi", 0.0)])
-    trace = np.array(rows, dtype=float).reshape(-1, k.N_TRACE)
-    prof_times = [ns for ns in times if ns in mon.profiles]
-    field = np.array([mon.profiles[ns] for ns in prof_times], dtype=float)
-    m = mon.metrics or {}
-    track = new_track(m.get("band", np.inf), m.get("rms_t0", np.inf))
-    for key, idx in (("max_abs_p", k.K_MAX_P), ("max_abs_p_tip", k.K_MAX_TIP), ("last_out_of_band", k.K_LAST_OUT),
-                     ("rms_sum", k.K_RMS_SUM), ("rms_time", k.K_RMS_TIME), ("int_tau2", k.K_TAU2),
-                     ("max_abs_tau", k.K_MAX_TAU)):
-        if key in m:
-            track[idx] = m[key]
-    last_ctrl = mon.ctrl_rows[ctrl_times[-1]] if ctrl_times else {}
-    track[k.K_MAX_GAMMA] = last_ctrl.get("max_abs_gamma", 0.0)
-    snapshot = {f: last_ctrl.get(f, 0.0) for f in ("x", "tau_d", "gamma", "alpha", "lambda_hat", "D_hat", "T_hat",
-                                                   "EI_hat", "d_a_hat", "m_hat", "xi")}
-    duration = trace[-1, 0] if len(trace) else 0.0
-    metrics = compute_metrics(track, trace, k.TRACE_COLUMNS, snapshot, duration)
-    s = np.linspace(0.0, float(params["riser.w"]), int(params["grid.segments"]) + 1)
-    diverged = duration if m.get("done", 0) == 2 else None
-    return Result(params, k.TRACE_COLUMNS, trace, s, np.array(prof_times) / 1e9, field, metrics, wall, diverged)
+def node_positions(params: dict) -> np.ndarray:
+    """s_i [m] of the grid the plant integrates."""
+    return np.linspace(0.0, float(params["riser.w"]), int(params["grid.segments"]) + 1)
 
 
 def ros_env() -> dict:
@@ -209,73 +169,130 @@ def run_hil(args: argparse.Namespace) -> int:
         return _run_graph(args, params, out, param_file)
 
 
-def _run_graph(args: argparse.Namespace, params: dict, out: Path, param_file: Path) -> int:
-    import rclpy
-    from rclpy.node import Node
-
-    from riser_msgs_py.node_utils import make_executor
-
+def start_nodes(args: argparse.Namespace, out: Path, param_file: Path, env: dict) -> Children:
+    """The three nodes as child processes loading DIR/params.yaml; their PIDs in DIR/logs/pids.json."""
     children = Children(out / "logs")
-    env = ros_env()
     for name, (module, extra) in NODES.items():
         cmd = [sys.executable, "-m", module, "--ros-args", "--params-file", str(param_file), "-r", f"__node:={name}"]
         for key, value in extra.items():
             cmd += ["-p", f"{key}:={str(value).lower() if isinstance(value, bool) else value}"]
         children.start(name, cmd, env, fifo_preexec(args.rt_priority))
     (out / "logs" / "pids.json").write_text(json.dumps(children.pids) + "\n")
-    scheduling = {name: "%s %d" % scheduling_of(pid) for name, pid in children.pids.items()}
+    return children
+
+
+@contextlib.contextmanager
+def interrupt_flag():
+    """SIGINT/SIGTERM set flag["set"] instead of raising, so the run stops cleanly and writes what it has."""
+    flag = {"set": False}
+    previous = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+
+    def on_signal(signum, frame):
+        flag["set"] = True
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    try:
+        yield flag
+    finally:
+        signal.signal(signal.SIGINT, previous[0])
+        signal.signal(signal.SIGTERM, previous[1])
+
+
+def wall_limit(args: argparse.Namespace, params: dict) -> float:
+    """How long the launcher waits for the end of the run [s of wall time] (--timeout, or generous)."""
+    rtf = float(params["hil.real_time_factor"])
+    return args.timeout or (120.0 + (args.duration / rtf if args.mode == "realtime" else 60.0 * args.duration))
+
+
+def follow_run(executor, mon: Monitor, children: Children, args: argparse.Namespace, limit: float, flag: dict,
+               out: Path) -> int:
+    """Spin the monitor until the plant's final metrics arrive, showing progress; returns the exit status
+    (0, or 130 on Ctrl-C, EXIT_FAILED if a node died or the time limit passed)."""
+    t0 = last_print = time.monotonic()
+    while not mon.done:
+        executor.spin_once(timeout_sec=0.05)
+        mon.arm()
+        now = time.monotonic()
+        if flag["set"]:
+            print("riser-hil: interrupted: stopping the graph and writing what was received", file=sys.stderr)
+            return 130
+        dead = children.dead()
+        if dead:
+            print(f"riser-hil: error: node(s) {', '.join(dead)} exited early; see {out / 'logs'}", file=sys.stderr)
+            return EXIT_FAILED
+        if now - t0 > limit:
+            print(f"riser-hil: error: no end of run after {limit:.0f} s wall; stopping", file=sys.stderr)
+            return EXIT_FAILED
+        if now - last_print >= 2.0:
+            last_print = now
+            rate = mon.rows.last_t / (now - t0)
+            print(f"  simulated {mon.rows.last_t:8.2f} / {args.duration:.2f} s, {rate:6.2f}x real time ({args.mode})",
+                  file=sys.stderr, flush=True)
+    return 0
+
+
+def drain(executor, seconds: float = 0.3) -> None:
+    """Take in what is still in flight."""
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.05)
+
+
+def write_results(mon: Monitor, params: dict, args: argparse.Namespace, out: Path, wall: float,
+                  scheduling: dict) -> Result:
+    """trace.csv, summary.json (with the HIL timing and scheduling), field.npz and the figures."""
+    from riser_core.figures import run_figures
+    from riser_core.layouts import TIMING
+    from riser_core.outputs import write_outputs
+
+    result = assemble(mon.rows, params, node_positions(params), wall)
+    label = f"{params['control.controller']} ({args.mode})"
+    timing = {name: v for name, v in (mon.rows.metrics or {}).items() if name in TIMING.names and name != "done"}
+    write_outputs(result, out, label, {"hil": {"mode": args.mode, "launcher_wall_s": wall, "plant": timing,
+                                               "scheduling": scheduling, "cpu_latency_qos": bool(args.cpu_latency_qos)}})
+    if not args.no_figures and len(result.trace) > 1:
+        run_figures(result, out, label)
+    return result
+
+
+def report(result: Result, mon: Monitor, args: argparse.Namespace, out: Path, wall: float) -> None:
+    m, lat = result.metrics, mon.rows.metrics or {}
+    label = f"{result.params['control.controller']} ({args.mode})"
+    print(f"{label}: {m.duration:g} s simulated in {wall:.1f} s wall ({m.duration / max(wall, 1e-9):.2f}x real time); "
+          f"p(w,end) = {m.final_p_tip:.3f} m, max |tau| = {m.max_abs_tau:.3e} N; late samples "
+          f"{int(lat.get('late_samples', 0))}, latency p50 {1e3 * lat.get('latency_p50', np.nan):.3f} ms, "
+          f"p99 {1e3 * lat.get('latency_p99', np.nan):.3f} ms")
+    print(f"results in {out}/ (trace.csv, summary.json, field.npz, params.yaml, logs/"
+          f"{', *.png' if not args.no_figures else ''}){f'; bag in {args.record}' if args.record else ''}")
+
+
+def _run_graph(args: argparse.Namespace, params: dict, out: Path, param_file: Path) -> int:
+    """Start the nodes (and the recorder), follow the run, stop every child, write and report the results."""
+    import rclpy
+    from rclpy.node import Node
+
+    from riser_msgs_py.node_utils import make_executor
+
+    env = ros_env()
+    children = start_nodes(args, out, param_file, env)
+    scheduling = {name: "{} {}".format(*scheduling_of(pid)) for name, pid in children.pids.items()}
     recorder = None
-    interrupted = False
     rclpy.init(args=None)
     node = Node("riser_hil")
     mon = Monitor(node)
     executor = make_executor()
     executor.add_node(node)
-    previous = signal.getsignal(signal.SIGINT)
-
-    def on_sigint(signum, frame):
-        nonlocal interrupted
-        interrupted = True
-
-    signal.signal(signal.SIGINT, on_sigint)
-    signal.signal(signal.SIGTERM, on_sigint)
     t0 = time.monotonic()
-    rtf = float(params["hil.real_time_factor"])
-    limit = args.timeout or (120.0 + (args.duration / rtf if args.mode == "realtime" else 60.0 * args.duration))
-    last_print = t0
-    status = 0
     try:
-        if args.record is not None:
-            from riser_plant.recording import start_recorder
+        with interrupt_flag() as flag:
+            if args.record is not None:
+                from riser_plant.recording import start_recorder
 
-            recorder = start_recorder(args.record, out / "logs", env, params_file=param_file)
-        while not mon.done:
-            executor.spin_once(timeout_sec=0.05)
-            mon.arm()
-            now = time.monotonic()
-            if interrupted:
-                print("riser-hil: interrupted: stopping the graph and writing what was received", file=sys.stderr)
-                status = 130
-                break
-            dead = children.dead()
-            if dead:
-                print(f"riser-hil: error: node(s) {', '.join(dead)} exited early; see {out / 'logs'}", file=sys.stderr)
-                status = EXIT_FAILED
-                break
-            if now - t0 > limit:
-                print(f"riser-hil: error: no end of run after {limit:.0f} s wall; stopping", file=sys.stderr)
-                status = EXIT_FAILED
-                break
-            if now - last_print >= 2.0:
-                last_print = now
-                rate = mon.last_t / (now - t0)
-                print(f"  simulated {mon.last_t:8.2f} / {args.duration:.2f} s, {rate:6.2f}x real time ({args.mode})",
-                      file=sys.stderr, flush=True)
-        wall = time.monotonic() - t0
-        # drain what is still in flight
-        end = time.monotonic() + 0.3
-        while time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.05)
+                recorder = start_recorder(args.record, out / "logs", env, params_file=param_file)
+            status = follow_run(executor, mon, children, args, wall_limit(args, params), flag, out)
+            wall = time.monotonic() - t0
+            drain(executor)
     finally:
         if recorder is not None:
             recorder.stop()
@@ -284,29 +301,11 @@ def _run_graph(args: argparse.Namespace, params: dict, out: Path, param_file: Pa
         node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
-        signal.signal(signal.SIGINT, previous)
-    if not mon.plant_rows:
+    if not mon.rows.plant:
         print("riser-hil: error: nothing was received from the plant", file=sys.stderr)
         return status or EXIT_FAILED
-    result = assemble(mon, params, wall)
-    from riser_core.figures import run_figures
-    from riser_core.outputs import write_outputs
-
-    label = f"{params['control.controller']} ({args.mode})"
-    timing = {k_: v for k_, v in (mon.metrics or {}).items()
-              if k_ in ("late_samples", "samples", "latency_p50", "latency_p99", "latency_max", "latency_mean", "wall")}
-    write_outputs(result, out, label, {"hil": {"mode": args.mode, "launcher_wall_s": wall, "plant": timing,
-                                               "scheduling": scheduling, "cpu_latency_qos": bool(args.cpu_latency_qos)}})
-    if not args.no_figures and len(result.trace) > 1:
-        run_figures(result, out, label)
-    m = result.metrics
-    lat = mon.metrics or {}
-    print(f"{label}: {m.duration:g} s simulated in {wall:.1f} s wall ({m.duration / max(wall, 1e-9):.2f}x real time); "
-          f"p(w,end) = {m.final_p_tip:.3f} m, max |tau| = {m.max_abs_tau:.3e} N; late samples "
-          f"{int(lat.get('late_samples', 0))}, latency p50 {1e3 * lat.get('latency_p50', np.nan):.3f} ms, "
-          f"p99 {1e3 * lat.get('latency_p99', np.nan):.3f} ms")
-    print(f"results in {out}/ (trace.csv, summary.json, field.npz, params.yaml, logs/"
-          f"{', *.png' if not args.no_figures else ''}){f'; bag in {args.record}' if args.record else ''}")
+    result = write_results(mon, params, args, out, wall, scheduling)
+    report(result, mon, args, out, wall)
     if result.diverged_at is not None:
         print(f"riser-hil: error: the closed loop diverged at t = {result.diverged_at:.4g} s", file=sys.stderr)
         return EXIT_DIVERGED

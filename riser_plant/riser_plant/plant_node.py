@@ -19,14 +19,14 @@ from sensor_msgs.msg import JointState
 from nav_msgs.msg import Path
 from geometry_msgs.msg import PointStamped, Vector3Stamped
 
-from riser_core import kernels as k
 from riser_core.errors import RiserError
-from riser_core.params import default_params, merge
+from riser_core.layouts import PLANT_SIGNALS, TIMING
 from riser_core.plant import Plant, disturbance_now, new_track
 from riser_core.simulation import steps_in
 from riser_msgs_py import contract as c
 from riser_msgs_py import convert as cv
-from riser_msgs_py.node_utils import declare_flat_params, make_executor, refuse_runtime_changes, run_node
+from riser_msgs_py import monitoring as mon
+from riser_msgs_py.node_utils import load_params, make_executor, refuse_runtime_changes, run_node, startup, warm_up
 
 MODES = ("lockstep", "realtime")
 
@@ -66,15 +66,12 @@ class LatencyLog:
 class PlantNode(Node):
     """Sensors out, thrust in; lockstep or real-time pacing."""
 
-    def __init__(self) -> None:
-        super().__init__("plant")
-        try:
-            self.params = merge(default_params(), declare_flat_params(self, default_params()), "plant parameters")
+    def __init__(self, node_name: str = "plant", **kwargs) -> None:
+        super().__init__(node_name, **kwargs)
+        with startup(self):
+            self.params = load_params(self, "plant parameters")
             self._setup_model()
-            self._warm_up()
-        except RiserError as exc:
-            self.get_logger().fatal(str(exc))
-            raise SystemExit(2) from exc
+            warm_up(self.plant)
         refuse_runtime_changes(self)
         self.pub_disp = self.create_publisher(PointStamped, c.SENSOR_DISPLACEMENT, c.QOS_CONTROL)
         self.pub_slope = self.create_publisher(Vector3Stamped, c.SENSOR_SLOPE, c.QOS_CONTROL)
@@ -134,13 +131,6 @@ class PlantNode(Node):
         clock_period = float(p["hil.clock_period"])
         self.clock_every = 1 if clock_period == 0.0 else max(1, int(round(clock_period / self.period)))
         self.limit = float(p["output.divergence_limit"])
-
-    def _warm_up(self) -> None:
-        """Load the compiled kernels now (numba reads its cache on first call, ~0.1 s), not at sample 0."""
-        scratch = Plant.from_params(self.params)
-        scratch.advance(0.0, self.n_sub)
-        scratch.boundary()
-        disturbance_now(scratch)
 
     def graph_ready(self) -> bool:
         """Every sensor has a subscriber, thrust and command their ends, and the monitors (riser-hil, a
@@ -259,8 +249,9 @@ class PlantNode(Node):
     def snapshot(self, tau: float, done: float = 0.0) -> tuple:
         """What the monitoring messages of the current sample say, copied now (cheap); see flush_monitoring."""
         y0, y1, y3 = self.plant.boundary()
-        return (self.t_ns, (y0, y1, y3, tau, disturbance_now(self.plant), self.k), self.plant.p.copy(),
-                self.metric_values(done))
+        signals = {"p_tip": y0, "slope": y1, "shear3": y3, "tau": tau, "d": disturbance_now(self.plant)}
+        state = (*(signals[name] for name in PLANT_SIGNALS), self.k)  # monitoring.PLANT_STATE_FIELDS
+        return self.t_ns, state, self.plant.p.copy(), self.metric_values(done)
 
     def flush_monitoring(self) -> None:
         """Publish the pending monitoring snapshot, if any."""
@@ -271,18 +262,19 @@ class PlantNode(Node):
     def publish_monitoring(self, snap: tuple) -> None:
         """Build and publish the state, profile and metric messages of a snapshot."""
         ns, state, p, metrics = snap
-        self.pub_state.publish(cv.joint_state(c.PLANT_STATE_FIELDS, state, ns))
+        self.pub_state.publish(cv.joint_state(mon.PLANT_STATE_FIELDS, state, ns))
         self.pub_profile.publish(cv.fill_profile(self.msg_profile, p.tolist(), ns))
-        self.pub_metrics.publish(cv.joint_state(c.METRIC_FIELDS, metrics, ns))
+        self.pub_metrics.publish(cv.joint_state(mon.METRIC_FIELDS, metrics, ns))
 
     def metric_values(self, done: float) -> list[float]:
-        """Metric fields (contract.METRIC_FIELDS). Latency percentiles need a sort of the whole run: they are
-        computed once, for the final message (done != 0), and are NaN while the run goes on."""
-        tr = self.plant.track
+        """monitoring.METRIC_FIELDS: t, the metric accumulator as it is, the HIL timing. Latency percentiles
+        need a sort of the whole run: they are computed once, for the final message (done != 0), and are NaN
+        while the run goes on."""
         p50, p99 = self.latency.percentiles(50, 99) if done else (np.nan, np.nan)
-        return [self.t_ns / 1e9, tr[k.K_MAX_P], tr[k.K_MAX_TIP], tr[k.K_LAST_OUT], tr[k.K_BAND], tr[k.K_RMS_T0],
-                tr[k.K_RMS_SUM], tr[k.K_RMS_TIME], tr[k.K_TAU2], tr[k.K_MAX_TAU], tr[k.K_MAX_GAMMA], self.late,
-                self.k, p50, p99, self.latency.max, self.latency.mean, time.monotonic() - self.start_wall, done]
+        timing = {"late_samples": self.late, "samples": self.k, "latency_p50": p50, "latency_p99": p99,
+                  "latency_max": self.latency.max, "latency_mean": self.latency.mean,
+                  "wall": time.monotonic() - self.start_wall, "done": done}
+        return [self.t_ns / 1e9, *self.plant.track.tolist(), *(timing[name] for name in TIMING.names)]
 
     def finish(self, diverged: bool = False) -> None:
         """End of the run: the final state (thrust still held), profile and metrics (latched; done = 1, or 2

@@ -1,4 +1,4 @@
-"""`player`: publish a bag's messages with their recorded timing (riser_core.bagio reads it, never decoding
+"""`player`: publish a bag's messages with their recorded timing (riser_plant.rosbag2 reads it, never decoding
 what it only republishes).
 
     player --ros-args -p bag:=DIR [-p rate:=1.0] [-p loop:=false] [-p start_offset:=S] [-p topics:=[...]]
@@ -23,7 +23,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from riser_core import bagio
+from riser_plant import rosbag2
 from riser_msgs_py import contract as c
 from riser_msgs_py import convert as cv
 from riser_msgs_py.node_utils import run_node
@@ -32,7 +32,7 @@ from riser_plant.recorder_node import message_class
 SPIN_BEFORE = 0.0005  # the last half millisecond before a message is waited for actively, not slept
 
 
-def recorded_qos(topic: bagio.Topic) -> QoSProfile:
+def recorded_qos(topic: rosbag2.Topic) -> QoSProfile:
     """The first offered QoS profile the bag recorded for a topic (the contract's for the twin's bags)."""
     q = topic.qos[0] if topic.qos else {}
     return QoSProfile(history=HistoryPolicy[q.get("history", "keep_last").upper()], depth=int(q.get("depth", 10)) or 10,
@@ -61,7 +61,7 @@ class PlayerNode(Node):
         self.wait_subscribers = float(self.declare_parameter("wait_subscribers", 10.0).value)
         try:
             bag, self.items = load_items(path, self.rate, offset, topics, exclude, self.clock)
-        except bagio.BagError as exc:
+        except rosbag2.BagError as exc:
             self.get_logger().fatal(str(exc))
             raise SystemExit(2) from exc
         played = sorted({i.topic for i in self.items})
@@ -111,35 +111,35 @@ class PlayerNode(Node):
 
 
 def check_play(path: str, rate: float, offset: float, topics: list[str], exclude: list[str],
-               clock: bool) -> tuple[bagio.Bag, list[str], int]:
+               clock: bool) -> tuple[rosbag2.Bag, list[str], int]:
     """(bag, topics to play, first log time to play) of valid play options; BagError says what is wrong."""
     if not path:
-        raise bagio.BagError("parameter bag (the bag folder to play) is required")
+        raise rosbag2.BagError("parameter bag (the bag folder to play) is required")
     if not rate > 0:
-        raise bagio.BagError(f"rate must be > 0, got {rate:g}")
-    bag = bagio.open_bag(Path(path))
+        raise rosbag2.BagError(f"rate must be > 0, got {rate:g}")
+    bag = rosbag2.open_bag(Path(path))
     skip = [c.CLOCK] if clock and c.CLOCK in bag.topics and c.CLOCK not in exclude else []
-    chosen = bagio.select_topics(list(bag.topics), topics, [*exclude, *skip])
+    chosen = rosbag2.select_topics(list(bag.topics), topics, [*exclude, *skip])
     duration = (bag.end_ns - bag.start_ns) / 1e9
     if not 0 <= offset < max(duration, 1e-9):
-        raise bagio.BagError(f"start offset {offset:g} s is outside the bag (allowed: 0 <= offset < {duration:.3f} s)")
+        raise rosbag2.BagError(f"start offset {offset:g} s is outside the bag (allowed: 0 <= offset < {duration:.3f} s)")
     return bag, chosen, bag.start_ns + int(round(offset * 1e9))
 
 
 def load_items(path: str, rate: float, offset: float, topics: list[str], exclude: list[str],
-               clock: bool) -> tuple[bagio.Bag, list[Item]]:
+               clock: bool) -> tuple[rosbag2.Bag, list[Item]]:
     """The bag and the messages to play, in recorded order, from `offset` s (receive time) after its start."""
     bag, chosen, start = check_play(path, rate, offset, topics, exclude, clock)
     if bag.problem:
         print(f"player: warning: {bag.folder}: {bag.problem}; playing its complete chunks", file=sys.stderr)
-    ts = bagio.typestore()
+    ts = rosbag2.typestore()
     items = []
     for topic, log_ns, data in bag.messages(chosen):
         if log_ns >= start:
-            st = bagio.stamp_ns(ts.deserialize_cdr(data, bag.topics[topic].msgtype)) if clock else None
+            st = rosbag2.stamp_ns(ts.deserialize_cdr(data, bag.topics[topic].msgtype)) if clock else None
             items.append(Item(log_ns, topic, bytes(data), -1 if st is None else st))
     if not items:
-        raise bagio.BagError(f"no message of {', '.join(chosen)} to play in {bag.folder}")
+        raise rosbag2.BagError(f"no message of {', '.join(chosen)} to play in {bag.folder}")
     return bag, items
 
 

@@ -1,4 +1,4 @@
-"""`recorder`: record the twin's topics into a rosbag2 MCAP bag (riser_core.bagio), never deserializing.
+"""`recorder`: record the twin's topics into a rosbag2 MCAP bag (riser_plant.rosbag2), never deserializing.
 
     recorder --ros-args -p bag:=DIR [-p topics:="['/riser/command', ...]"] [-p exclude:=[...]]
              [-p params_file:=RUN/params.yaml] [-p duration:=S] [-p flush_period:=0.5]
@@ -26,7 +26,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 
-from riser_core import bagio
+from riser_plant import rosbag2
 from riser_msgs_py import contract as c
 from riser_msgs_py.node_utils import make_executor, run_node
 
@@ -42,7 +42,7 @@ def message_class(type_name: str):
 
 def rosbag2_qos(qos: QoSProfile) -> dict:
     """A contract QoS profile as rosbag2 offered_qos_profiles entry."""
-    return bagio.qos_profile(qos.history.name, qos.depth, qos.reliability.name, qos.durability.name,
+    return rosbag2.qos_profile(qos.history.name, qos.depth, qos.reliability.name, qos.durability.name,
                              qos.liveliness.name, qos.deadline.nanoseconds, qos.lifespan.nanoseconds,
                              qos.liveliness_lease_duration.nanoseconds)
 
@@ -67,19 +67,19 @@ class RecorderNode(Node):
         self.ready_timeout = float(self.declare_parameter("ready_timeout", 10.0).value)
         try:
             if not bag:
-                raise bagio.BagError("parameter bag (the bag folder to create) is required")
+                raise rosbag2.BagError("parameter bag (the bag folder to create) is required")
             if not 0 < flush_period <= 1.0:
-                raise bagio.BagError(f"flush_period must be in (0, 1] s, got {flush_period}")
+                raise rosbag2.BagError(f"flush_period must be in (0, 1] s, got {flush_period}")
             if params_file and not Path(params_file).is_file():
-                raise bagio.BagError(f"params_file {params_file} does not exist")
-            chosen = bagio.select_topics(RECORDABLE, [t for t in topics if t], [t for t in exclude if t])
-            custom = {"riser_params": bagio.PARAMS_FILE} if params_file else {}
-            self.writer = bagio.BagWriter(Path(bag), custom_data=custom)
-        except bagio.BagError as exc:
+                raise rosbag2.BagError(f"params_file {params_file} does not exist")
+            chosen = rosbag2.select_topics(RECORDABLE, [t for t in topics if t], [t for t in exclude if t])
+            custom = {"riser_params": rosbag2.PARAMS_FILE} if params_file else {}
+            self.writer = rosbag2.BagWriter(Path(bag), custom_data=custom)
+        except rosbag2.BagError as exc:
             self.get_logger().fatal(str(exc))
             raise SystemExit(2) from exc
         if params_file:
-            shutil.copyfile(params_file, Path(bag) / bagio.PARAMS_FILE)
+            shutil.copyfile(params_file, Path(bag) / rosbag2.PARAMS_FILE)
         self.subs = {}
         self.channels = {name: self.writer.add_topic(name, c.TOPICS[name].type_name, [rosbag2_qos(c.TOPICS[name].qos)])
                          for name in chosen}

@@ -12,9 +12,10 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Optional, Sequence
+from typing import Optional
+from collections.abc import Sequence
 
-from riser_core.bagio import BagError
+from riser_plant.rosbag2 import BagError
 
 READY = "recorder: ready"
 

@@ -15,7 +15,8 @@ import os
 import struct
 import subprocess
 import sys
-from typing import Callable, Optional
+from typing import Optional
+from collections.abc import Callable
 
 from riser_core.errors import RiserError
 
@@ -73,7 +74,7 @@ class CpuLatencyRequest:
         self.microseconds, self.path = int(microseconds), path
         self.fd: Optional[int] = None
 
-    def __enter__(self) -> "CpuLatencyRequest":
+    def __enter__(self) -> CpuLatencyRequest:
         try:
             self.fd = os.open(self.path, os.O_WRONLY)
             os.write(self.fd, struct.pack("i", self.microseconds))

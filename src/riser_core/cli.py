@@ -4,6 +4,7 @@
                   [--params FILE.yaml ...] [--set key=value ...] [--output-period S] [--no-figures]
     riser-sim compare --duration S --out DIR [--params ...] [--set ...] [--no-figures]
     riser-sim params [--params ...] [--set ...]        print the resolved parameters as a ROS parameter file
+    riser-sim controllers                              print the table of controllers (from the registry)
 
 Errors are one line on stderr and exit status 2 (bad input) or 3 (the closed loop diverged; what was
 computed up to then is still written).
@@ -14,8 +15,9 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Sequence
+from collections.abc import Sequence
 
+from . import registry
 from .errors import RiserError
 from .params import Params, load_params, merge, to_ros_yaml
 from .simulation import Result, Scenario, progress_printer, run
@@ -23,15 +25,8 @@ from .simulation import Result, Scenario, progress_printer, run
 EXIT_BAD_INPUT = 2
 EXIT_DIVERGED = 3
 
-# `compare` runs: label -> parameter overrides on top of the user's parameters
-COMPARE_RUNS: dict[str, dict[str, object]] = {
-    "none": {"control.controller": "none"},
-    "adaptive_inverse": {"control.controller": "adaptive_inverse"},
-    "he2011": {"control.controller": "he2011"},
-    "anti_saturation": {"control.controller": "anti_saturation"},
-    # [60] on its own input-restricted plant: its +-3e5 N command cannot cross the paper's 3e6 N backlash
-    "anti_saturation (no backlash)": {"control.controller": "anti_saturation", "backlash.B": 0.0},
-}
+# `compare` runs: label -> parameter overrides on top of the user's parameters (from the registry's specs)
+COMPARE_RUNS: dict[str, dict[str, object]] = registry.compare_runs()
 
 METRIC_COLUMNS = (
     ("max_abs_p", "max |p| [m]", ".3f"), ("max_abs_p_tip", "max |p(w)| [m]", ".3f"),
@@ -50,7 +45,7 @@ class ErrorParser(argparse.ArgumentParser):
 
 def add_scenario_args(p: argparse.ArgumentParser, with_controller: bool) -> None:
     if with_controller:
-        p.add_argument("--controller", help="none | adaptive_inverse | he2011 | anti_saturation")
+        p.add_argument("--controller", help=registry.names_help())
         p.add_argument("--control-period", type=float, help="control sample period [s] (0 = every FD step)")
     p.add_argument("--duration", type=float, required=True, help="simulated time [s]")
     p.add_argument("--segments", type=int, help="number of FD segments N")
@@ -67,6 +62,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=ErrorParser)
     add_scenario_args(sub.add_parser("run", help="run one controller"), with_controller=True)
     add_scenario_args(sub.add_parser("compare", help="run every controller on the same scenario"), with_controller=False)
+    sub.add_parser("controllers", help="print the table of controllers (markdown, from the registry)")
     pp = sub.add_parser("params", help="print the resolved parameters (ROS 2 parameter-file format)")
     pp.add_argument("--params", action="append", default=[], metavar="FILE.yaml")
     pp.add_argument("--set", action="append", default=[], metavar="key=value")
@@ -166,6 +162,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        if args.command == "controllers":
+            sys.stdout.write(registry.markdown_table())
+            return 0
         if args.command == "params":
             sys.stdout.write(to_ros_yaml(load_params(args.params, args.set)))
             return 0

@@ -39,7 +39,7 @@ class Riser:
     d_a: float  # vessel damping [N s/m]
 
     @classmethod
-    def from_params(cls, params: dict) -> "Riser":
+    def from_params(cls, params: dict) -> Riser:
         values = {k: float(params[f"riser.{k}"]) for k in ("EI", "T", "rho", "c", "w", "m", "d_a")}
         for k in ("EI", "T", "rho", "w", "m"):
             if values[k] <= 0.0:
@@ -58,7 +58,7 @@ class Grid:
     dx: float
 
     @classmethod
-    def make(cls, riser: Riser, N: int) -> "Grid":
+    def make(cls, riser: Riser, N: int) -> Grid:
         if N < 4:
             raise ConfigError(f"grid.segments must be >= 4 (the bending stencil spans 5 nodes), got {N}")
         return cls(N=N, dx=riser.w / N)

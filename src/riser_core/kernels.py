@@ -1,109 +1,55 @@
-"""Compiled (numba) kernels: FD plant step, backlash actuator, controllers and the fused headless loop.
+"""Compiled (numba) kernels: the FD plant step, its metrics and the fused headless loop.
 
-These functions are the single implementation of the numerics. The headless runner calls the fused loop
-`simulate`; the ROS nodes call `plant_advance`, `controller_update` and `actuator_update` one sample at a
-time. The fused loop is built from exactly those functions, so both drivers give the same numbers.
-Array layouts are fixed by the index constants below (documented once here, used by the Python wrappers).
+These functions are the single implementation of the plant numerics. The headless runner calls the fused
+loop `simulate`; the ROS nodes call `plant_advance`, laws.controller_update and actuator.actuator_update one
+sample at a time. The fused loop is built from exactly those functions, so both drivers give the same
+numbers. Array layouts are the names tables of layouts.py (index constants below are taken from them).
 No fastmath: results must not depend on inlining.
 """
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-# ---- plant coefficient vector (see plant.py: plant_coefficients) ----
-C_DT = 0  # FD time step [s]
-C_BEND = 1  # EI / (rho dx^4)
-C_TEN = 2  # T / (rho dx^2)
-C_INV_RHO = 3  # 1 / rho
-C_M_TOP = 4  # m + rho dx / 2: vessel plus half a segment
-C_T_DX = 5  # T / dx
-C_EI_DX3 = 6  # EI / dx^3
-C_HALF_DX = 7  # dx / 2
-C_DX = 8  # dx
-C_D_MEAN = 9  # mean of d(t) [N]
-C_F_ON = 10  # 1 if the distributed load f(s,t) is active
-C_F_VAR_A = 11  # current variation amplitude a: u(t) = 1 + a sin(Omega t)
-C_F_VAR_W = 12  # Omega [rad/s]
-# increment update dp <- B dp + C acc, g = C_i dt / (2 M_i): central step, then (+C_FIRST_OFS) Taylor start
-C_B_IN, C_C_IN = 13, 14  # interior: (1-g)/(1+g), dt^2/(1+g)
-C_B_TOP, C_C_TOP = 15, 16  # vessel node, same form with its own g
-C_FIRST_OFS = 4  # Taylor start: (1 - g), dt^2/2 at indices 17..20
-N_COEF = 21
+from . import _cache  # noqa: F401  (stale-cache guard: must precede every @njit of the package)
 
-# ---- metric accumulator (track) ----
-K_MAX_P = 0  # max over s,t of |p| [m] (s on every node, t every MAX_P_EVERY steps)
-K_MAX_TIP = 1  # max over t of |p(w,t)| [m]
-K_LAST_OUT = 2  # last time |p(w,t)| was outside the band [s] (-1: never)
-K_BAND = 3  # band [m]
-K_RMS_T0 = 4  # start of the RMS window [s]
-K_RMS_SUM = 5  # sum of p(w,t)^2 dt over the window
-K_RMS_TIME = 6  # length of the window accumulated [s]
-K_TAU2 = 7  # integral of tau^2 dt [N^2 s]
-K_MAX_TAU = 8  # max |tau| [N]
-K_MAX_GAMMA = 9  # max |gamma| [N]
-N_TRACK = 10
+from .actuator import actuator_update
+from .layouts import COEF, FIRST_OFS, LOGGED, METRICS, N_TRACE_HEAD, STATE, TRACE
+from .laws import L_NONE, S_GAMMA, controller_update
 
-# ---- controller state ----
-S_INIT = 0  # 0 before the first sample
-S_Y0 = 1  # previous p(w) sample (backward differences, Remark 1)
-S_Y1 = 2  # previous p'(w)
-S_Y3 = 3  # previous p'''(w)
-S_X = 4  # auxiliary signal x (16) or u_a
-S_TAU_D = 5  # desired command tau_d (15) / pre-saturation command u0
-S_GAMMA = 6  # command sent to the actuator
-S_ALPHA = 7  # alpha (17)
-S_LAMBDA = 8  # lambda_hat (18)
-S_D_HAT = 9  # D_hat (19)
-S_T_HAT = 10  # T_hat (20)
-S_EI_HAT = 11  # EI_hat (21)
-S_DA_HAT = 12  # d_a_hat (22)
-S_M_HAT = 13  # m_hat (23)
-S_TAU_D_PREV = 14  # previous tau_d (for its backward difference)
-S_XI = 15  # anti-windup state of the [60] reconstruction
-S_V0 = 16  # backward-difference p_t(w)
-S_V1 = 17  # backward-difference p_t'(w)
-S_V3 = 18  # backward-difference p_t'''(w)
-N_STATE = 19
+# ---- plant coefficients (layouts.COEF) ----
+C_DT, C_BEND, C_TEN, C_INV_RHO = COEF["dt"], COEF["bend"], COEF["ten"], COEF["inv_rho"]
+C_M_TOP, C_T_DX, C_EI_DX3, C_HALF_DX, C_DX = COEF["m_top"], COEF["T_dx"], COEF["EI_dx3"], COEF["half_dx"], COEF["dx"]
+C_D_MEAN, C_F_ON, C_F_VAR_A, C_F_VAR_W = COEF["d_mean"], COEF["f_on"], COEF["f_var_a"], COEF["f_var_w"]
+C_B_IN, C_C_IN, C_B_TOP, C_C_TOP = COEF["b_in"], COEF["c_in"], COEF["b_top"], COEF["c_top"]
+C_FIRST_OFS = FIRST_OFS  # the Taylor-start coefficients stand this many slots after the central-step ones
 
-# ---- controller kinds ----
-K_NONE = 0
-K_ADAPTIVE_INVERSE = 1
-K_HE2011 = 2
-K_ANTI_SAT = 3
+# ---- metric accumulator (layouts.METRICS) ----
+M_MAX_P, M_MAX_TIP, M_LAST_OUT = METRICS["max_abs_p"], METRICS["max_abs_p_tip"], METRICS["last_out_of_band"]
+M_BAND, M_RMS_T0, M_RMS_SUM, M_RMS_TIME = METRICS["band"], METRICS["rms_t0"], METRICS["rms_sum"], METRICS["rms_time"]
+M_TAU2, M_MAX_TAU, M_MAX_GAMMA = METRICS["int_tau2"], METRICS["max_abs_tau"], METRICS["max_abs_gamma"]
 
-# adaptive_inverse gains
-G_KAPPA1, G_KAPPA2, G_KAPPA3 = 0, 1, 2
-G_VS1, G_VS2, G_VS3, G_VS4, G_VS5 = 3, 4, 5, 6, 7
-G_VARRHO, G_BETA, G_NU, G_BM = 8, 9, 10, 11
-G_ADAPT, G_LAMBDA_MAX, G_TAU_MAX = 12, 13, 14
-N_GAIN_AI = 15
-# he2011 gains
-H_K, H_K1, H_K2, H_M, H_DA, H_DBAR = 0, 1, 2, 3, 4, 5
-N_GAIN_HE = 6
-# anti_saturation gains
-A_K1, A_K2, A_K3, A_K4, A_K5 = 0, 1, 2, 3, 4
-A_B1, A_B2, A_B3, A_B4 = 5, 6, 7, 8
-A_S1, A_S2, A_S3, A_S4 = 9, 10, 11, 12
-A_SIGMA, A_TMAX, A_TMIN = 13, 14, 15
-N_GAIN_AS = 16
+# ---- trace row (layouts.TRACE): the head columns, then the logged controller state ----
+T_T, T_P_TIP, T_SLOPE, T_SHEAR3 = TRACE["t"], TRACE["p_tip"], TRACE["slope"], TRACE["shear3"]
+T_TAU, T_GAMMA, T_D = TRACE["tau"], TRACE["gamma"], TRACE["d"]
+LOGGED_SLOTS = np.array([STATE[name] for name in LOGGED], dtype=np.int64)  # a constant array to numba
+N_TRACE = len(TRACE)
 
-# ---- actuator ----
-U_VARRHO = 0  # backlash slope
-U_B = 1  # backlash crossing B [N]
-U_TMIN = 2  # lower thrust limit [N] (used when U_SAT = 1)
-U_TMAX = 3  # upper thrust limit [N]
-U_SAT = 4  # 1: clamp the output to [U_TMIN, U_TMAX]
-N_ACT = 5
 
-# ---- trace columns written by `record_row` ----
-TRACE_COLUMNS = (
-    "t", "p_tip", "slope", "shear3", "tau", "gamma", "d", "x", "tau_d", "alpha",
-    "lambda_hat", "D_hat", "T_hat", "EI_hat", "d_a_hat", "m_hat", "xi",
-)
-N_TRACE = len(TRACE_COLUMNS)
+class PlantArrays(NamedTuple):
+    """The arrays every plant kernel reads (plant.Plant.arrays): state, coefficients, loads, d(t) table."""
+
+    dp: np.ndarray  # p^n - p^{n-1} on nodes 0..N (at n = 0: dt v0)
+    p: np.ndarray  # p^n
+    coef: np.ndarray  # layouts.COEF
+    d_amp: np.ndarray  # d(t) sinusoids: amplitudes [N], ...
+    d_om: np.ndarray  # ... angular frequencies [rad/s], ...
+    d_ph: np.ndarray  # ... phases [rad]
+    f_shape: np.ndarray  # f(s,t) spatial shape on the nodes [N/m]
+    dtable: np.ndarray  # d(t) tabulated for one block of steps (new_dist_table)
 
 
 DIST_SHIFT = 12
@@ -239,8 +185,8 @@ def _advance_in_block(dp, p, coef, f_shape, dtable, offset, tau, gamma, n0, n1, 
     """
     dt = coef[C_DT]
     N = p.shape[0] - 1
-    max_p, max_tip, last_out = track[K_MAX_P], track[K_MAX_TIP], track[K_LAST_OUT]
-    band, rms_t0, rms_sum, rms_time = track[K_BAND], track[K_RMS_T0], track[K_RMS_SUM], track[K_RMS_TIME]
+    max_p, max_tip, last_out = track[M_MAX_P], track[M_MAX_TIP], track[M_LAST_OUT]
+    band, rms_t0, rms_sum, rms_time = track[M_BAND], track[M_RMS_T0], track[M_RMS_SUM], track[M_RMS_TIME]
     for m in range(n0, n1):
         t = m * dt
         if m & (MAX_P_EVERY - 1) == 0:
@@ -256,204 +202,72 @@ def _advance_in_block(dp, p, coef, f_shape, dtable, offset, tau, gamma, n0, n1, 
             rms_sum += p[N] * p[N] * dt
             rms_time += dt
         _step_nodes(dp, p, coef, m == 0, f_shape, _load_modulation(coef, t), tau, dtable[m - offset])
-    track[K_MAX_P], track[K_MAX_TIP], track[K_LAST_OUT] = max_p, max_tip, last_out
-    track[K_RMS_SUM], track[K_RMS_TIME] = rms_sum, rms_time
-    track[K_TAU2] += tau * tau * ((n1 - n0) * dt)  # tau is constant over the call
+    track[M_MAX_P], track[M_MAX_TIP], track[M_LAST_OUT] = max_p, max_tip, last_out
+    track[M_RMS_SUM], track[M_RMS_TIME] = rms_sum, rms_time
+    track[M_TAU2] += tau * tau * ((n1 - n0) * dt)  # tau is constant over the call
     a = abs(tau)
-    if a > track[K_MAX_TAU]:
-        track[K_MAX_TAU] = a
+    if a > track[M_MAX_TAU]:
+        track[M_MAX_TAU] = a
     a = abs(gamma)
-    if a > track[K_MAX_GAMMA]:
-        track[K_MAX_GAMMA] = a
+    if a > track[M_MAX_GAMMA]:
+        track[M_MAX_GAMMA] = a
 
 
 @njit(cache=True)
-def plant_advance(dp, p, coef, d_amp, d_om, d_ph, f_shape, dtable, tau, gamma, n0, nsteps, track):
-    """Advance `nsteps` FD steps from step n0 with tau [N] held (zero-order hold), accumulating metrics.
-
-    dp = p^n - p^{n-1} (at n = 0: dt v0), p = p^n on nodes 0..N; `track` (K_*) holds the metrics,
-    `dtable` the disturbance table. The ROS plant node calls this once per sensor sample.
-    """
+def plant_advance(pa, tau, gamma, n0, nsteps, track):
+    """Advance `nsteps` FD steps of the plant `pa` (PlantArrays) from step n0 with tau [N] held (zero-order
+    hold), accumulating the metrics into `track` (layouts.METRICS). The ROS plant node calls this once per
+    sensor sample."""
     n = n0
     n_end = n0 + nsteps
     while n < n_end:
-        offset = _dist_block(dtable, n, coef[C_DT], coef[C_D_MEAN], d_amp, d_om, d_ph)
+        offset = _dist_block(pa.dtable, n, pa.coef[C_DT], pa.coef[C_D_MEAN], pa.d_amp, pa.d_om, pa.d_ph)
         seg_end = min(n_end, offset + DIST_BLOCK)
-        _advance_in_block(dp, p, coef, f_shape, dtable, offset, tau, gamma, n, seg_end, track)
+        _advance_in_block(pa.dp, pa.p, pa.coef, pa.f_shape, pa.dtable, offset, tau, gamma, n, seg_end, track)
         n = seg_end
-
-
-@njit(cache=True, inline="always")
-def backlash(tau_prev, gamma, varrho, B):
-    """Backlash (4) as the exact play operator: tau = max(varrho(gamma - B), min(varrho(gamma + B), tau_prev))."""
-    lower = varrho * (gamma - B)
-    upper = varrho * (gamma + B)
-    out = tau_prev
-    if out > upper:
-        out = upper
-    if out < lower:
-        out = lower
-    return out
-
-
-@njit(cache=True, inline="always")
-def actuator_update(act, act_state, gamma):
-    """Simulated thruster: backlash (4), then the optional thrust limits. Returns the applied tau [N]."""
-    tau = backlash(act_state[0], gamma, act[U_VARRHO], act[U_B])
-    act_state[0] = tau  # the play operator's memory is its unclamped output
-    if act[U_SAT] != 0.0:
-        if tau > act[U_TMAX]:
-            tau = act[U_TMAX]
-        if tau < act[U_TMIN]:
-            tau = act[U_TMIN]
-    return tau
-
-
-@njit(cache=True, inline="always")
-def _differences(st, y0, y1, y3, Tc):
-    """Backward differences of the boundary signals (Remark 1); zero at the first sample (no history)."""
-    if st[S_INIT] == 0.0:
-        st[S_Y0], st[S_Y1], st[S_Y3] = y0, y1, y3
-    v0 = (y0 - st[S_Y0]) / Tc
-    v1 = (y1 - st[S_Y1]) / Tc
-    v3 = (y3 - st[S_Y3]) / Tc
-    st[S_Y0], st[S_Y1], st[S_Y3] = y0, y1, y3
-    st[S_V0], st[S_V1], st[S_V3] = v0, v1, v3
-    return v0, v1, v3
-
-
-@njit(cache=True, inline="always")
-def _adaptive_inverse(g, st, y0, y1, y3, Tc):
-    """Proposed control (14)-(23) with the adaptive backlash inverse; explicit Euler at the sample time."""
-    v0, v1, v3 = _differences(st, y0, y1, y3, Tc)
-    k1, k2, k3 = g[G_KAPPA1], g[G_KAPPA2], g[G_KAPPA3]
-    x = v0 - k2 * y3 + k3 * y1  # (16)
-    th = math.tanh(x)
-    tau_d = (-k1 * x - st[S_EI_HAT] * y3 + st[S_T_HAT] * y1 + st[S_DA_HAT] * v0
-             + st[S_M_HAT] * (k2 * v3 - k3 * v1) - th * st[S_D_HAT])  # (15)
-    if g[G_TAU_MAX] > 0.0:
-        tau_d = min(max(tau_d, -g[G_TAU_MAX]), g[G_TAU_MAX])
-    if st[S_INIT] == 0.0:
-        st[S_TAU_D_PREV] = tau_d
-    dtau = tau_d - st[S_TAU_D_PREV]  # tau_d_dot * Tc, backward difference
-    beta, bm = g[G_BETA], g[G_BM]
-    alpha = st[S_ALPHA] + dtau - beta / bm * abs(dtau) * st[S_ALPHA]  # (17)
-    lam = st[S_LAMBDA]
-    gamma = tau_d / g[G_VARRHO] + lam * beta * alpha  # (14)
-    if g[G_ADAPT] != 0.0:
-        lam += Tc * (-g[G_VARRHO] / g[G_NU] * beta * x * alpha - lam)  # (18)
-        if g[G_LAMBDA_MAX] > 0.0:
-            lam = min(max(lam, 0.0), g[G_LAMBDA_MAX])  # projection onto [0, epsilon]
-        st[S_LAMBDA] = lam
-        st[S_D_HAT] += Tc * (x * th - g[G_VS1] * st[S_D_HAT])  # (19)
-        st[S_T_HAT] += Tc * (-x * y1 - g[G_VS2] * st[S_T_HAT])  # (20)
-        st[S_EI_HAT] += Tc * (x * y3 - g[G_VS3] * st[S_EI_HAT])  # (21)
-        st[S_DA_HAT] += Tc * (-x * v0 - g[G_VS4] * st[S_DA_HAT])  # (22)
-        st[S_M_HAT] += Tc * (x * (k3 * v1 - k2 * v3) - g[G_VS5] * st[S_M_HAT])  # (23)
-    st[S_ALPHA] = alpha
-    st[S_TAU_D_PREV] = tau_d
-    st[S_X] = x
-    st[S_TAU_D] = tau_d
-    return gamma
-
-
-@njit(cache=True, inline="always")
-def _he2011(g, st, y0, y1, y3, Tc):
-    """Reconstruction of [18]: u_a feedback with model terms and a sign disturbance term (README)."""
-    v0, v1, v3 = _differences(st, y0, y1, y3, Tc)
-    k1, k2 = g[H_K1], g[H_K2]
-    ua = v0 - k1 * y3 + k2 * y1
-    sgn = 0.0
-    if ua > 0.0:
-        sgn = 1.0
-    elif ua < 0.0:
-        sgn = -1.0
-    u = -g[H_K] * ua + g[H_M] * (k1 * v3 - k2 * v1) + g[H_DA] * v0 - g[H_DBAR] * sgn
-    st[S_X] = ua
-    st[S_TAU_D] = u
-    return u
-
-
-@njit(cache=True, inline="always")
-def _anti_saturation(g, st, y0, y1, y3, Tc):
-    """Reconstruction of [60]: adaptive boundary control, saturated, with an anti-windup state xi (README)."""
-    v0, v1, v3 = _differences(st, y0, y1, y3, Tc)
-    k1, k2 = g[A_K1], g[A_K2]
-    ua = v0 - k1 * y3 + k2 * y1
-    z = ua - st[S_XI]
-    th = math.tanh(z / g[A_SIGMA])
-    u0 = (-g[A_K5] * z + st[S_T_HAT] * y1 - st[S_EI_HAT] * y3
-          + st[S_M_HAT] * (k1 * v3 - k2 * v1) - st[S_D_HAT] * th)
-    u = min(max(u0, g[A_TMIN]), g[A_TMAX])
-    dtau = u - u0  # saturation error
-    st[S_XI] += Tc * (-g[A_K3] * st[S_XI] + g[A_K4] * dtau / g[A_K5])
-    st[S_T_HAT] += Tc * (-g[A_B1] * z * y1 - g[A_S1] * st[S_T_HAT])
-    st[S_EI_HAT] += Tc * (g[A_B2] * z * y3 - g[A_S2] * st[S_EI_HAT])
-    st[S_M_HAT] += Tc * (g[A_B3] * z * (k2 * v1 - k1 * v3) - g[A_S3] * st[S_M_HAT])
-    st[S_D_HAT] += Tc * (g[A_B4] * z * th - g[A_S4] * st[S_D_HAT])
-    st[S_X] = ua
-    st[S_TAU_D] = u0
-    return u
-
-
-@njit(cache=True, inline="always")
-def controller_update(kind, g, st, y0, y1, y3, Tc):
-    """One control sample: boundary signals in, command gamma out [N]; updates the state in place."""
-    if kind == K_ADAPTIVE_INVERSE:
-        gamma = _adaptive_inverse(g, st, y0, y1, y3, Tc)
-    elif kind == K_HE2011:
-        gamma = _he2011(g, st, y0, y1, y3, Tc)
-    elif kind == K_ANTI_SAT:
-        gamma = _anti_saturation(g, st, y0, y1, y3, Tc)
-    else:
-        _differences(st, y0, y1, y3, Tc)
-        gamma = 0.0
-    st[S_INIT] = 1.0
-    st[S_GAMMA] = gamma
-    return gamma
 
 
 @njit(cache=True)
 def record_row(row, t, p, dx, tau, d, st):
-    """Fill one trace row (TRACE_COLUMNS) from the plant nodes p and the controller state."""
+    """Fill one trace row (layouts.TRACE) from the plant nodes p, the thrust, d(t) and the controller state."""
     y0, y1, y3 = boundary_signals(p, dx)
-    row[0], row[1], row[2], row[3] = t, y0, y1, y3
-    row[4], row[5], row[6] = tau, st[S_GAMMA], d
-    row[7], row[8], row[9], row[10] = st[S_X], st[S_TAU_D], st[S_ALPHA], st[S_LAMBDA]
-    row[11], row[12], row[13] = st[S_D_HAT], st[S_T_HAT], st[S_EI_HAT]
-    row[14], row[15], row[16] = st[S_DA_HAT], st[S_M_HAT], st[S_XI]
+    row[T_T], row[T_P_TIP], row[T_SLOPE], row[T_SHEAR3] = t, y0, y1, y3
+    row[T_TAU], row[T_GAMMA], row[T_D] = tau, st[S_GAMMA], d
+    for j in range(LOGGED_SLOTS.shape[0]):
+        row[N_TRACE_HEAD + j] = st[LOGGED_SLOTS[j]]
 
 
 @njit(cache=True)
-def simulate(dp, p, coef, d_amp, d_om, d_ph, f_shape, dtable, kind, gains, st, act, act_state, hold,
-             n_ctrl, n_out, n0, n1, trace, field, track):
+def simulate(pa, ctrl, act, hold, n_ctrl, n_out, n0, n1, trace, field, track):
     """Fused headless loop over steps n0..n1-1: control every n_ctrl steps, a trace row every n_out steps.
 
-    hold[0] = tau, hold[1] = gamma currently held (zero-order hold), updated in place. At each step: control
-    (if due), record (if due), then plant_advance to the next event. The ROS nodes execute the same
-    sequence one sample at a time through controller_update, actuator_update and plant_advance.
+    pa: PlantArrays, ctrl: ControllerArrays, act: ActuatorArrays. hold[0] = tau, hold[1] = gamma currently
+    held (zero-order hold), updated in place. At each step: control (if due), record (if due), then advance
+    the plant to the next event. The ROS nodes execute the same sequence one sample at a time through
+    laws.controller_update, actuator.actuator_update and plant_advance.
     """
+    dp, p, coef, dtable = pa.dp, pa.p, pa.coef, pa.dtable
     dt = coef[C_DT]
     dx = coef[C_DX]
     Tc = n_ctrl * dt
     n = n0
     next_ctrl = -(-n0 // n_ctrl) * n_ctrl  # first multiple of n_ctrl at or after n0
     next_out = -(-n0 // n_out) * n_out
-    offset = _dist_block(dtable, n, coef[C_DT], coef[C_D_MEAN], d_amp, d_om, d_ph)
+    offset = _dist_block(dtable, n, dt, coef[C_D_MEAN], pa.d_amp, pa.d_om, pa.d_ph)
     while n < n1:
         if n >= offset + DIST_BLOCK:
-            offset = _dist_block(dtable, n, coef[C_DT], coef[C_D_MEAN], d_amp, d_om, d_ph)
+            offset = _dist_block(dtable, n, dt, coef[C_D_MEAN], pa.d_amp, pa.d_om, pa.d_ph)
         if n == next_ctrl:
             y0, y1, y3 = boundary_signals(p, dx)
-            gamma = controller_update(kind, gains, st, y0, y1, y3, Tc)
-            hold[0] = actuator_update(act, act_state, gamma)
+            gamma = controller_update(ctrl.kind, ctrl.gains, ctrl.state, y0, y1, y3, Tc)
+            hold[0] = actuator_update(act.params, act.state, gamma)
             hold[1] = gamma
             # with no control the command is identically zero: one sample sets the hold for the whole run
-            next_ctrl = next_ctrl + n_ctrl if kind != K_NONE else n1
+            next_ctrl = next_ctrl + n_ctrl if ctrl.kind != L_NONE else n1
         if n == next_out:
-            record_row(trace[n // n_out], n * dt, p, dx, hold[0], dtable[n - offset], st)
+            record_row(trace[n // n_out], n * dt, p, dx, hold[0], dtable[n - offset], ctrl.state)
             field[n // n_out, :] = p
             next_out += n_out
         nxt = min(next_ctrl, next_out, n1, offset + DIST_BLOCK)
-        _advance_in_block(dp, p, coef, f_shape, dtable, offset, hold[0], hold[1], n, nxt, track)
+        _advance_in_block(dp, p, coef, pa.f_shape, dtable, offset, hold[0], hold[1], n, nxt, track)
         n = nxt

@@ -7,6 +7,7 @@ gives no numbers for it; the Morison current load is our documented assumption (
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -21,7 +22,7 @@ class VesselDisturbance:
     mean: float
     amplitudes: np.ndarray
     omegas: np.ndarray
-    phases: np.ndarray = field(default=None)  # type: ignore[assignment]
+    phases: np.ndarray = field(default=None)  # type: ignore[arg-type]
 
     def __post_init__(self) -> None:
         amps, oms = np.asarray(self.amplitudes, float), np.asarray(self.omegas, float)
@@ -35,7 +36,7 @@ class VesselDisturbance:
         object.__setattr__(self, "phases", ph)
 
     @classmethod
-    def from_params(cls, params: dict) -> "VesselDisturbance":
+    def from_params(cls, params: Mapping) -> VesselDisturbance:
         return cls(float(params["disturbance.mean"]), params["disturbance.amplitudes"], params["disturbance.omegas"])
 
     def __call__(self, t: float | np.ndarray) -> float | np.ndarray:
@@ -69,19 +70,19 @@ class CurrentLoad:
         return self.shape * (u * abs(u))
 
     @classmethod
-    def zero(cls, grid: Grid) -> "CurrentLoad":
+    def zero(cls, grid: Grid) -> CurrentLoad:
         return cls(np.zeros(grid.N + 1))
 
     @classmethod
     def morison(cls, grid: Grid, riser: Riser, rho_water: float, C_D: float, D: float, U_surface: float,
-                exponent: float, variation_amplitude: float, variation_omega: float) -> "CurrentLoad":
+                exponent: float, variation_amplitude: float, variation_omega: float) -> CurrentLoad:
         if rho_water <= 0 or C_D < 0 or D <= 0 or exponent < 0:
             raise ConfigError("current: rho_water and D must be > 0, C_D and profile_exponent >= 0")
         U = U_surface * (grid.s / riser.w) ** exponent
         return cls(0.5 * rho_water * C_D * D * U * np.abs(U), variation_amplitude, variation_omega)
 
     @classmethod
-    def from_params(cls, params: dict, grid: Grid, riser: Riser) -> "CurrentLoad":
+    def from_params(cls, params: dict, grid: Grid, riser: Riser) -> CurrentLoad:
         model = params["current.model"]
         if model == "none":
             return cls.zero(grid)

@@ -6,7 +6,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from . import kernels as k
+from .layouts import METRICS
 
 
 @dataclass(frozen=True)
@@ -32,19 +32,20 @@ class Metrics:
 
 def compute_metrics(track: np.ndarray, trace: np.ndarray, columns: tuple[str, ...], snapshot: dict,
                     duration: float) -> Metrics:
-    """Finish the accumulator `track` (kernels.K_*) into Metrics; the final state is the trace's last row."""
+    """Finish the accumulator `track` (layouts.METRICS) into Metrics; the final state is the trace's last row."""
+    tr = METRICS.read(track)
     tip_final = float(trace[-1, columns.index("p_tip")])
-    band = float(track[k.K_BAND])
-    last_out = float(track[k.K_LAST_OUT])
+    band = float(tr["band"])
+    last_out = float(tr["last_out_of_band"])
     if abs(tip_final) > band or not math.isfinite(tip_final):
         settle = float("nan")
     else:
         settle = 0.0 if last_out < 0.0 else last_out  # last sampled time outside the band
-    window = float(track[k.K_RMS_TIME])
-    rms = math.sqrt(track[k.K_RMS_SUM] / window) if window > 0 else float("nan")
+    window = float(tr["rms_time"])
+    rms = math.sqrt(tr["rms_sum"] / window) if window > 0 else float("nan")
     return Metrics(
-        max_abs_p=float(track[k.K_MAX_P]), max_abs_p_tip=float(track[k.K_MAX_TIP]), rms_p_tip=rms,
-        rms_window=window, settle_time=settle, band=band, max_abs_tau=float(track[k.K_MAX_TAU]),
-        max_abs_gamma=float(track[k.K_MAX_GAMMA]), int_tau2=float(track[k.K_TAU2]), final_p_tip=tip_final,
+        max_abs_p=tr["max_abs_p"], max_abs_p_tip=tr["max_abs_p_tip"], rms_p_tip=rms,
+        rms_window=window, settle_time=settle, band=band, max_abs_tau=tr["max_abs_tau"],
+        max_abs_gamma=tr["max_abs_gamma"], int_tau2=tr["int_tau2"], final_p_tip=tip_final,
         duration=duration, final_estimates={key: float(v) for key, v in snapshot.items()},
     )

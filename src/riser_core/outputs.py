@@ -9,14 +9,10 @@ from typing import Any
 import numpy as np
 
 from . import __version__
+from .layouts import TRACE
 from .simulation import Result
 
-# Units of every trace column (SI)
-UNITS = {
-    "t": "s", "p_tip": "m", "slope": "1 (dp/ds)", "shear3": "1/m^2 (d3p/ds3)", "tau": "N", "gamma": "N",
-    "d": "N", "x": "m/s", "tau_d": "N", "alpha": "N", "lambda_hat": "1", "D_hat": "N", "T_hat": "N",
-    "EI_hat": "N m^2", "d_a_hat": "N s/m", "m_hat": "kg", "xi": "m/s",
-}
+UNITS = TRACE.units  # every trace column's SI unit (layouts.TRACE)
 
 
 def _jsonable(value: Any) -> Any:

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 from importlib import resources
 from pathlib import Path
-from typing import Any, Mapping, Union
+from typing import Any, Union
+from collections.abc import Mapping, Sequence
 
 import yaml
 
@@ -145,7 +146,7 @@ def parse_set(items: list[str]) -> dict[str, Any]:
     return out
 
 
-def load_params(files: list[Union[str, Path]] = (), sets: list[str] = (), **overrides: Any) -> Params:
+def load_params(files: Sequence[Union[str, Path]] = (), sets: Sequence[str] = (), **overrides: Any) -> Params:
     """Defaults <- each parameter file <- `--set` items <- keyword overrides (dots as '__')."""
     params = default_params()
     for f in files:

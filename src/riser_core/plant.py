@@ -1,41 +1,36 @@
 """The FD vessel-riser plant as an object: state, coefficients and loads around the compiled step.
 
 Used by the headless runner (which hands its arrays to the fused loop) and by the ROS plant node (which
-calls `advance` once per sensor sample with the thrust it received).
+calls `advance` once per sensor sample with the thrust it received); both run kernels.plant_advance's loop.
 """
 from __future__ import annotations
+
+import copy
 
 import numpy as np
 
 from . import kernels as k
+from .layouts import COEF, METRICS
 from .fd import Grid, Riser, check_stability, initial_shape
 from .loads import CurrentLoad, VesselDisturbance
 
 
 def plant_coefficients(riser: Riser, grid: Grid, dt: float, dist: VesselDisturbance, load: CurrentLoad) -> np.ndarray:
-    """The coefficient vector read by kernels.plant_step (layout: kernels.C_*)."""
+    """The coefficient vector the FD step reads (layout: layouts.COEF; every slot is filled by name)."""
     dx = grid.dx
-    coef = np.zeros(k.N_COEF)
-    coef[k.C_DT] = dt
-    coef[k.C_BEND] = riser.EI / (riser.rho * dx**4)
-    coef[k.C_TEN] = riser.T / (riser.rho * dx**2)
-    coef[k.C_INV_RHO] = 1.0 / riser.rho
     m_top = riser.m + 0.5 * riser.rho * dx
-    coef[k.C_M_TOP] = m_top
-    coef[k.C_T_DX] = riser.T / dx
-    coef[k.C_EI_DX3] = riser.EI / dx**3
-    coef[k.C_HALF_DX] = 0.5 * dx
-    coef[k.C_DX] = dx
-    coef[k.C_D_MEAN] = dist.mean
-    coef[k.C_F_ON] = 1.0 if load.active else 0.0
-    coef[k.C_F_VAR_A] = load.variation_amplitude
-    coef[k.C_F_VAR_W] = load.variation_omega
     g_in = riser.c * dt / (2.0 * riser.rho)  # C_i dt / (2 M_i) with C_i = c dx, M_i = rho dx
     g_top = (riser.d_a + 0.5 * riser.c * dx) * dt / (2.0 * m_top)
-    for base, g in ((k.C_B_IN, g_in), (k.C_B_TOP, g_top)):
-        coef[base: base + 2] = ((1.0 - g) / (1.0 + g), dt * dt / (1.0 + g))
-        coef[base + k.C_FIRST_OFS: base + k.C_FIRST_OFS + 2] = (1.0 - g, 0.5 * dt * dt)
-    return coef
+    values = {
+        "dt": dt, "bend": riser.EI / (riser.rho * dx**4), "ten": riser.T / (riser.rho * dx**2),
+        "inv_rho": 1.0 / riser.rho, "m_top": m_top, "T_dx": riser.T / dx, "EI_dx3": riser.EI / dx**3,
+        "half_dx": 0.5 * dx, "dx": dx, "d_mean": dist.mean, "f_on": 1.0 if load.active else 0.0,
+        "f_var_a": load.variation_amplitude, "f_var_w": load.variation_omega,
+    }
+    for node, g in (("in", g_in), ("top", g_top)):  # central step, then the Taylor start
+        values[f"b_{node}"], values[f"c_{node}"] = (1.0 - g) / (1.0 + g), dt * dt / (1.0 + g)
+        values[f"b_{node}_first"], values[f"c_{node}_first"] = 1.0 - g, 0.5 * dt * dt
+    return np.array([values[name] for name in COEF.names], dtype=float)
 
 
 class Plant:
@@ -56,7 +51,7 @@ class Plant:
         self.track = new_track(band=np.inf, rms_t0=np.inf)
 
     @classmethod
-    def from_params(cls, params: dict) -> "Plant":
+    def from_params(cls, params: dict) -> Plant:
         riser = Riser.from_params(params)
         grid = Grid.make(riser, int(params["grid.segments"]))
         p0 = initial_shape(params["initial.shape"], float(params["initial.amplitude"]), grid, riser.w)
@@ -72,32 +67,40 @@ class Plant:
         """Current profile p(s_i, t_n) [m] (a view)."""
         return self.P[1]
 
-    def kernel_args(self) -> tuple:
-        """Arguments shared by every plant kernel call."""
-        return (self.P[0], self.P[1], self.coef, self.dist.amplitudes, self.dist.omegas, self.dist.phases, self.load.shape,
-                self.dtable)
+    @property
+    def arrays(self) -> k.PlantArrays:
+        """What every plant kernel reads: state, coefficients, loads and the d(t) table (views, not copies)."""
+        return k.PlantArrays(self.P[0], self.P[1], self.coef, self.dist.amplitudes, self.dist.omegas,
+                             self.dist.phases, self.load.shape, self.dtable)
 
     def boundary(self) -> tuple[float, float, float]:
         """(p(w), p'(w), p'''(w)) now: what the sensors measure."""
         y0, y1, y3 = k.boundary_signals(self.P[1], self.grid.dx)  # the kernel's own formula: bit-identical to headless
         return float(y0), float(y1), float(y3)
 
+    def warm_up(self) -> None:
+        """Load the compiled plant kernels now (numba reads its cache on first call), on a scratch copy."""
+        scratch = copy.deepcopy(self)
+        scratch.advance(0.0, 1)
+        scratch.boundary()
+        disturbance_now(scratch)
+
     def advance(self, tau: float, nsteps: int, gamma: float = 0.0) -> None:
         """Advance nsteps FD steps with thrust tau [N] held (gamma only enters the metrics)."""
-        k.plant_advance(*self.kernel_args(), float(tau), float(gamma), self.n, int(nsteps), self.track)
+        k.plant_advance(self.arrays, float(tau), float(gamma), self.n, int(nsteps), self.track)
         self.n += int(nsteps)
 
 
 def new_track(band: float, rms_t0: float) -> np.ndarray:
-    """A fresh metric accumulator (layout: kernels.K_*)."""
-    track = np.zeros(k.N_TRACK)
-    track[k.K_LAST_OUT] = -1.0
-    track[k.K_BAND] = band
-    track[k.K_RMS_T0] = rms_t0
+    """A fresh metric accumulator (layout: layouts.METRICS)."""
+    track = np.zeros(len(METRICS))
+    track[METRICS["last_out_of_band"]] = -1.0
+    track[METRICS["band"]] = band
+    track[METRICS["rms_t0"]] = rms_t0
     return track
 
 
-def disturbance_now(plant: "Plant") -> float:
+def disturbance_now(plant: Plant) -> float:
     """d(t_n) at the plant's current step, from the same table the kernels use [N]."""
     return float(k.dist_at(plant.dtable, plant.n, plant.dt, plant.dist.mean, plant.dist.amplitudes,
                            plant.dist.omegas, plant.dist.phases))

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import kernels as k
+from .actuator import actuator_update
+from .laws import controller_update
 from .fd import lumped_damping, lumped_mass, stiffness_matrix
 from .simulation import Scenario
 
@@ -32,8 +33,8 @@ def run_reference(scenario: Scenario, duration: float | None = None,
     du = plant.P[0, 1:].astype(dtype)  # p^n - p^{n-1}; dt v0 at n = 0
     u = plant.P[1, 1:].astype(dtype)
     n_total = sc.n_total if duration is None else int(round(duration / dt))
-    ctrl_update = k.controller_update.py_func
-    act_update = k.actuator_update.py_func
+    ctrl_update = controller_update.py_func
+    act_update = actuator_update.py_func
     gains, st = sc.controller.gains.copy(), sc.controller.state.copy()
     act, act_state = sc.actuator.params.copy(), sc.actuator.state.copy()
     Tc = sc.control_period

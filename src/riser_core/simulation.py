@@ -10,12 +10,15 @@ import math
 import sys
 import time
 from dataclasses import dataclass, field
-from typing import Callable, Optional
+from typing import Optional
+from collections.abc import Callable
 
 import numpy as np
 
 from . import kernels as k
-from .controllers import Actuator, Controller
+from .actuator import Actuator
+from .controllers import Controller
+from .layouts import TRACE
 from .errors import ConfigError
 from .metrics import Metrics, compute_metrics
 from .params import Params
@@ -116,7 +119,7 @@ def run(scenario: Scenario, progress: Optional[Callable[[float, float, float], N
     sc, plant, ctrl, act = scenario, scenario.plant, scenario.controller, scenario.actuator
     dt, n_total, n_out = plant.dt, sc.n_total, sc.n_out
     rows = n_total // n_out + 1 + (1 if n_total % n_out else 0)
-    trace = np.full((rows, k.N_TRACE), np.nan)
+    trace = np.full((rows, len(TRACE)), np.nan)
     fieldv = np.full((rows, plant.grid.N + 1), np.nan)
     hold = np.zeros(2)
     chunk = max(n_out, int(round(chunk_seconds / dt)) // n_out * n_out)
@@ -126,8 +129,7 @@ def run(scenario: Scenario, progress: Optional[Callable[[float, float, float], N
     diverged_at: Optional[float] = None
     while n < n_total:
         n1 = min(n + chunk, n_total)
-        k.simulate(*plant.kernel_args(), ctrl.kind, ctrl.gains, ctrl.state, act.params, act.state, hold,
-                   sc.n_ctrl, n_out, n, n1, trace, fieldv, plant.track)
+        k.simulate(plant.arrays, ctrl.arrays, act.arrays, hold, sc.n_ctrl, n_out, n, n1, trace, fieldv, plant.track)
         n = n1
         plant.n = n
         if not np.all(np.abs(plant.p) < limit):  # also catches inf and nan
@@ -142,6 +144,6 @@ def run(scenario: Scenario, progress: Optional[Callable[[float, float, float], N
         keep = np.isfinite(trace[:, 0])
         trace, fieldv = trace[keep], fieldv[keep]
     wall = time.perf_counter() - t0
-    metrics = compute_metrics(plant.track, trace, k.TRACE_COLUMNS, ctrl.snapshot(), n * dt)
-    return Result(sc.params, k.TRACE_COLUMNS, trace, plant.grid.s, trace[:, 0].copy(), fieldv, metrics, wall,
+    metrics = compute_metrics(plant.track, trace, TRACE.names, ctrl.snapshot(), n * dt)
+    return Result(sc.params, TRACE.names, trace, plant.grid.s, trace[:, 0].copy(), fieldv, metrics, wall,
                   diverged_at)

@@ -1,0 +1,173 @@
+"""The controller registry: one spec per control law and one per named controller.
+
+A *law* is a compiled kernel (laws.py) with its gain vector and the state it keeps. A *controller* is a
+name users pick (`control.controller`, `riser-sim run --controller`) that runs a law with gains read from
+its parameter group. `adaptive_inverse` and `adaptive_inverse_sd` are two controllers of one law.
+
+Everything else is derived from these specs: the kind ids the kernels dispatch on, the controller state
+layout and the trace columns (layouts.py), the gain vectors and their checks (controllers.py), the runs of
+`riser-sim compare`, the CLI help and the README's table of controllers. Adding a controller is its kernel
+function (laws.py), a spec here and its parameter group in config/paper.yaml.
+Stdlib only (no numpy, no numba), so the ROS interface package can read the layouts derived from it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Union
+from collections.abc import Callable, Mapping
+
+from .names import Field
+
+# ---- laws: kernel id order = position here ----
+
+
+@dataclass(frozen=True)
+class Law:
+    """A compiled control law: its gain vector layout and the state fields it keeps beyond the common ones."""
+
+    name: str
+    gains: tuple[Field, ...]  # the gain vector the kernel reads, in slot order
+    state: tuple[Field, ...] = ()  # state it owns (a name shared with another law is one slot)
+    logs: tuple[str, ...] = ()  # state fields it reports (trace columns, /riser/controller/state)
+
+
+# state every law has (backward differences of Remark 1, the command and the two main signals)
+COMMON_STATE = (
+    Field("init", "1", "0 before the first sample, 1 after"),
+    Field("y0_prev", "m", "previous p(w) sample (backward differences, Remark 1)"),
+    Field("y1_prev", "1", "previous p'(w) sample"),
+    Field("y3_prev", "1/m^2", "previous p'''(w) sample"),
+    Field("v0", "m/s", "backward-difference p_t(w)"),
+    Field("v1", "1/s", "backward-difference p_t'(w)"),
+    Field("v3", "1/(m^2 s)", "backward-difference p_t'''(w)"),
+    Field("gamma", "N", "command sent to the actuator"),
+    Field("x", "m/s", "auxiliary signal x (16), or u_a of the reconstructions"),
+    Field("tau_d", "N", "desired command tau_d (15), or the law's unsaturated command"),
+)
+COMMON_LOGS = ("x", "tau_d")
+
+LAWS: tuple[Law, ...] = (
+    Law("none", gains=()),
+    Law("adaptive_inverse",
+        gains=(Field("kappa1", "N s/m", "(15)"), Field("kappa2", "m^2", "(16)"), Field("kappa3", "m/s", "(16)"),
+               Field("varsigma1", "1/s", "(19) leakage"), Field("varsigma2", "1/s", "(20)"),
+               Field("varsigma3", "1/s", "(21)"), Field("varsigma4", "1/s", "(22)"), Field("varsigma5", "1/s", "(23)"),
+               Field("varrho", "1", "backlash slope of the model (4)"), Field("beta", "1", "(17)"),
+               Field("nu", "1", "(18) adaptation gain 1/nu"), Field("B_m", "N", "nominal backlash (17)"),
+               Field("adapt", "1", "1 adapts the estimates, 0 freezes them"),
+               Field("lambda_max", "1", "> 0: projection lambda_hat in [0, lambda_max]"),
+               Field("tau_max", "N", "> 0: |tau_d| <= tau_max")),
+        state=(Field("alpha", "N", "alpha (17)"), Field("lambda_hat", "1", "lambda_hat (18)"),
+               Field("D_hat", "N", "(19)"), Field("T_hat", "N", "(20)"), Field("EI_hat", "N m^2", "(21)"),
+               Field("d_a_hat", "N s/m", "(22)"), Field("m_hat", "kg", "(23)"),
+               Field("tau_d_prev", "N", "previous tau_d (its backward difference in (17))")),
+        logs=COMMON_LOGS + ("alpha", "lambda_hat", "D_hat", "T_hat", "EI_hat", "d_a_hat", "m_hat")),
+    Law("he2011",
+        gains=(Field("k", "N s/m"), Field("k1", "m^2"), Field("k2", "m"), Field("m", "kg", "vessel mass (known)"),
+               Field("d_a", "N s/m", "vessel damping (known)"), Field("D_bar", "N", "bound of |d(t)|")),
+        logs=COMMON_LOGS),
+    Law("anti_saturation",
+        gains=(Field("k1", "m^2"), Field("k2", "m"), Field("k3", "1/s"), Field("k4", "1"), Field("k5", "N s/m"),
+               Field("beta1"), Field("beta2"), Field("beta3"), Field("beta4"),
+               Field("sigma1", "1/s"), Field("sigma2", "1/s"), Field("sigma3", "1/s"), Field("sigma4", "1/s"),
+               Field("sigma", "m/s"), Field("tau_max", "N"), Field("tau_min", "N")),
+        state=(Field("D_hat", "N"), Field("T_hat", "N"), Field("EI_hat", "N m^2"), Field("m_hat", "kg"),
+               Field("xi", "m/s", "anti-windup state of the [60] reconstruction")),
+        logs=COMMON_LOGS + ("D_hat", "T_hat", "EI_hat", "m_hat", "xi")),
+)
+LAW_IDS: dict[str, int] = {law.name: i for i, law in enumerate(LAWS)}
+
+# ---- controllers ----
+
+POSITIVE, NONNEGATIVE, ANY, FLAG = "> 0", ">= 0", "any", "flag"
+Source = Union[str, Callable[[Mapping], float]]  # a parameter key, or a function of the parameters
+
+
+@dataclass(frozen=True)
+class Gain:
+    """Where one gain slot comes from: a parameter key (checked) or a function of the parameters."""
+
+    slot: str
+    source: Source
+    check: str = POSITIVE
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    name: str
+    law: str
+    description: str
+    gains: tuple[Gain, ...] = ()
+    initial: tuple[tuple[str, str], ...] = ()  # (state field, parameter key of its initial value)
+    require: tuple[tuple[str, Callable[[Mapping], bool]], ...] = ()  # (message, predicate) checks across keys
+    compare: Mapping[str, Mapping[str, object]] = field(default_factory=dict)  # riser-sim compare runs: label ->
+    #                                                                            extra parameter overrides
+
+
+def _group(prefix: str, keys: str, check: str = POSITIVE) -> tuple[Gain, ...]:
+    return tuple(Gain(key, f"{prefix}.{key}", check) for key in keys.split())
+
+
+def _disturbance_bound(params: Mapping) -> float:
+    from .loads import VesselDisturbance  # numpy; imported only when gains are built
+
+    return VesselDisturbance.from_params(params).bound
+
+
+_AI_GAINS = _group("adaptive_inverse", "kappa1 kappa2 kappa3 varsigma1 varsigma2 varsigma3 varsigma4 varsigma5 "
+                                       "varrho beta nu B_m") + (Gain("adapt", "adaptive_inverse.adapt", FLAG),)
+_AI_INITIAL = tuple((f, f"adaptive_inverse.{f}0") for f in ("D_hat", "T_hat", "EI_hat", "d_a_hat", "m_hat",
+                                                            "lambda_hat"))
+
+CONTROLLERS: tuple[ControllerSpec, ...] = (
+    ControllerSpec("none", "none", "no control: zero command", compare={"none": {}}),
+    ControllerSpec(
+        "adaptive_inverse", "adaptive_inverse",
+        "the paper's adaptive inverse control (14)-(23), exact; needs control at (about) every FD step",
+        gains=_AI_GAINS + _group("adaptive_inverse", "lambda_max tau_max", NONNEGATIVE), initial=_AI_INITIAL,
+        compare={"adaptive_inverse": {}}),
+    ControllerSpec(
+        "adaptive_inverse_sd", "adaptive_inverse",
+        "the same law with lambda_hat projected onto [0, lambda_max] and tau_d clamped to +-tau_max: stable at 10 Hz - 1 kHz",
+        gains=_AI_GAINS + _group("adaptive_inverse_sd", "lambda_max tau_max"), initial=_AI_INITIAL),
+    ControllerSpec(
+        "he2011", "he2011", "reconstruction of reference [18] (He et al. 2011), known-parameter form, no backlash handling",
+        gains=_group("he2011", "k k1 k2") + (Gain("m", "riser.m", ANY), Gain("d_a", "riser.d_a", ANY),
+                                             Gain("D_bar", _disturbance_bound, ANY)),
+        compare={"he2011": {}}),
+    ControllerSpec(
+        "anti_saturation", "anti_saturation",
+        "reconstruction of reference [60]: adaptive, saturated to [tau_min, tau_max], anti-windup",
+        gains=_group("anti_saturation", "k1 k2 k3 k4 k5 beta1 beta2 beta3 beta4 sigma1 sigma2 sigma3 sigma4 sigma "
+                                        "tau_max") + (Gain("tau_min", "anti_saturation.tau_min", ANY),),
+        require=(("anti_saturation.tau_min must be < anti_saturation.tau_max",
+                  lambda p: p["anti_saturation.tau_min"] < p["anti_saturation.tau_max"]),),
+        # [60] on its own input-restricted plant too: its +-3e5 N command cannot cross the paper's 3e6 N backlash
+        compare={"anti_saturation": {}, "anti_saturation (no backlash)": {"backlash.B": 0.0}}),
+)
+SPECS: dict[str, ControllerSpec] = {spec.name: spec for spec in CONTROLLERS}
+
+
+def law_of(spec: ControllerSpec) -> Law:
+    return LAWS[LAW_IDS[spec.law]]
+
+
+def compare_runs() -> dict[str, dict[str, object]]:
+    """`riser-sim compare`: label -> parameter overrides, in registry order."""
+    return {label: {"control.controller": spec.name, **extra}
+            for spec in CONTROLLERS for label, extra in spec.compare.items()}
+
+
+def names_help() -> str:
+    """'none | adaptive_inverse | ...' for CLI help."""
+    return " | ".join(SPECS)
+
+
+def markdown_table() -> str:
+    """The README's table of controllers."""
+    lines = ["| controller | law | what it is | parameter group | logs |", "| --- | --- | --- | --- | --- |"]
+    for spec in CONTROLLERS:
+        groups = sorted({g.source.split(".")[0] for g in spec.gains if isinstance(g.source, str)})
+        logs = ", ".join(law_of(spec).logs) or "-"
+        lines.append(f"| `{spec.name}` | {spec.law} | {spec.description} | {', '.join(groups) or '-'} | {logs} |")
+    return "\n".join(lines) + "\n"
