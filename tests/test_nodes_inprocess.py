@@ -1,0 +1,91 @@
+"""The node classes built in this process (no spawning): their logic against the core, and start-up errors."""
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+import rclpy
+from rclpy.parameter import Parameter
+
+from helpers import params_with
+from rosutil import ros_env
+from riser_core.actuator import Actuator
+from riser_core.controllers import Controller
+
+
+@pytest.fixture
+def context(tmp_path, monkeypatch):
+    env = ros_env(tmp_path)
+    for key in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOG_DIR"):
+        monkeypatch.setenv(key, env[key])
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
+    yield ctx
+    rclpy.shutdown(context=ctx)
+
+
+def _overrides(**values) -> list[Parameter]:
+    return [Parameter(k.replace("__", "."), value=v) for k, v in values.items()]
+
+
+def test_controller_node_completes_samples_by_stamp_and_answers_resent_ones(context):
+    from builtin_interfaces.msg import Time
+
+    from riser_controller.controller_node import ControllerNode
+
+    node = ControllerNode("controller_under_test", context=context, parameter_overrides=_overrides(
+        control__controller="he2011", control__period=0.002))
+    try:
+        ref = Controller("he2011", params_with(), 0.002)
+        samples = [(0, (1.0, 1e-3, -2e-6)), (2_000_000, (1.1, 1.2e-3, -1e-6)), (4_000_000, (1.3, 0.9e-3, 3e-6))]
+        for ns, values in samples:
+            stamp = Time(sec=0, nanosec=ns)
+            for index in (2, 0, 1):  # any arrival order; the sample is complete after the third
+                node.on_signal(stamp, index, values[index])
+            assert node.last_ns == ns and node.last_command == ref.update(*values)
+        before = node.last_command
+        node.on_signal(Time(sec=0, nanosec=2_000_000), 0, 9.0)  # a re-sent old sample: no recomputation
+        node.on_signal(Time(sec=0, nanosec=2_000_000), 1, 9.0)
+        node.on_signal(Time(sec=0, nanosec=2_000_000), 2, 9.0)
+        assert node.last_ns == 4_000_000 and node.last_command == before
+        assert node.controller.snapshot() == ref.snapshot()
+    finally:
+        node.destroy_node()
+
+
+def test_actuator_node_applies_the_core_backlash_and_resets_on_stop(context):
+    from geometry_msgs.msg import WrenchStamped
+
+    from riser_msgs_py import convert as cv
+    from riser_plant.actuator_node import BacklashActuatorNode
+
+    node = BacklashActuatorNode("actuator_under_test", context=context,
+                                parameter_overrides=_overrides(backlash__B=1.0e6))
+    try:
+        assert node.active
+        ref = Actuator(1.0, 1.0e6)
+        for i, gamma in enumerate((2.0e6, 3.5e6, 3.0e6, -1.0e6)):
+            node.on_command(cv.wrench_msg(gamma, (i + 1) * 1000))
+            assert node.last_tau == ref.update(gamma)
+        node.on_command(cv.wrench_msg(9.0e6, 2000))  # stale stamp: answered with the last thrust, not applied
+        assert node.last_tau == ref.snapshot()["play"] and node.commands == 4
+        node.stop_thrust()
+        assert node.last_tau == 0.0 and node.actuator.snapshot() == {"play": 0.0}
+        assert isinstance(node.msg, WrenchStamped)
+    finally:
+        node.destroy_node()
+
+
+@pytest.mark.parametrize("module,args,needle", [
+    ("riser_plant.actuator_node", ["-p", "backlash.B:=-1.0"], "backlash: varrho must be > 0 and B >= 0"),
+    ("riser_plant.actuator_node", ["-p", "hil.watchdog_timeout:=0.0"], "hil.watchdog_timeout must be > 0"),
+    ("riser_controller.controller_node", ["-p", "control.controller:=pid"], "unknown controller 'pid'"),
+    ("riser_plant.plant_node", ["-p", "grid.dt:=0.5"], "is unstable for N = 20 segments"),
+])
+def test_a_bad_parameter_is_one_fatal_line_and_exit_2(tmp_path, module, args, needle):
+    res = subprocess.run([sys.executable, "-m", module, "--ros-args", *args], env=ros_env(tmp_path),
+                         capture_output=True, text=True, timeout=120)
+    out = res.stdout + res.stderr
+    assert res.returncode == 2, out
+    assert needle in out and "Traceback" not in out
