@@ -15,7 +15,11 @@ from rosutil import ros_env
 from riser_core.errors import RiserError
 from riser_plant.rt_tuning import CPU_LATENCY_FILE, fifo_permitted
 
-rclpy = pytest.importorskip("rclpy")
+try:  # rclpy is pinned in requirements.lock: an install without it is broken, never a reason to skip
+    import rclpy  # noqa: F401  (riser-hil and the nodes these tests start need it)
+except ImportError as exc:
+    raise ImportError(f"rclpy (ros-rclpy, pinned in requirements.lock) cannot be imported: {exc}; "
+                      "the environment is broken: rebuild it with `make venv`") from exc
 
 HIL = [sys.executable, "-m", "riser_plant.hil"]
 
@@ -83,7 +87,8 @@ def test_cpu_latency_request_holds_while_open(tmp_path):
             pass
 
 
-@pytest.mark.skipif(not fifo_permitted(10), reason="SCHED_FIFO is not permitted on this machine")
+@pytest.mark.skipif(not fifo_permitted(10), reason="this machine cannot do it: SCHED_FIFO priority 10 is not "
+                    "permitted here (needs CAP_SYS_NICE or an rtprio limit, ulimit -r)")
 def test_rt_priority_puts_the_three_nodes_on_sched_fifo(tmp_path):
     env = ros_env(tmp_path)
     args = ["--mode", "realtime", "--rtf", "1", "--controller", "adaptive_inverse_sd", "--control-period", "0.001",

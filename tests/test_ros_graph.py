@@ -23,7 +23,11 @@ from riser_core.outputs import read_trace
 from riser_core.params import merge, to_ros_yaml
 from riser_core.simulation import Scenario, run
 
-rclpy = pytest.importorskip("rclpy")
+try:  # rclpy is pinned in requirements.lock: an install without it is broken, never a reason to skip
+    import rclpy
+except ImportError as exc:
+    raise ImportError(f"rclpy (ros-rclpy, pinned in requirements.lock) cannot be imported: {exc}; "
+                      "the environment is broken: rebuild it with `make venv`") from exc
 
 HIL = [sys.executable, "-m", "riser_plant.hil"]
 
@@ -231,8 +235,9 @@ def test_stopping_the_launcher_leaves_no_process_behind(tmp_path):
 @pytest.fixture(scope="module")
 def colcon_install(tmp_path_factory):
     colcon = shutil.which("colcon") or str(Path(sys.executable).parent / "colcon")
-    if not Path(colcon).exists():
-        pytest.skip("colcon is not installed in this environment")
+    if not Path(colcon).exists():  # pinned in requirements.lock: missing means a broken install, not a skip
+        pytest.fail(f"colcon (colcon-common-extensions, pinned in requirements.lock) is not installed: neither on "
+                    f"PATH nor at {colcon}; rebuild the environment with `make venv`", pytrace=False)
     ws = tmp_path_factory.mktemp("ws")
     env = dict(os.environ, AMENT_PREFIX_PATH=str(Path(sys.prefix)))
     res = subprocess.run([colcon, "build", "--base-paths", str(REPO / "riser_msgs_py"), str(REPO / "riser_plant"),
