@@ -37,11 +37,26 @@ def test_rate_independence_and_play_width():
     # a zig-zag of amplitude below B never moves the output
     zig = 1.9 * np.sin(np.linspace(0, 20 * np.pi, 2000))
     assert np.all(drive(act, zig) == 0.0)
-    # sampling the same path coarser or finer gives the same output at shared points
-    path = 5 * np.sin(np.linspace(0, 4 * np.pi, 4001))
-    fine = drive(Actuator(1.0, 2.0), path)
-    coarse = drive(Actuator(1.0, 2.0), path[::10])
-    assert np.allclose(fine[::10], coarse, atol=5 * np.abs(np.diff(path)).max())
+    # Rate independence: the play's output depends only on the extremes its input has reached, not on how
+    # densely the path between them is sampled. So a coarser sampling that shares every turning point of the
+    # path gives the same output at the shared samples, bit for bit ...
+    varrho, B = 1.5, 2.0
+    path = 5 * np.sin(np.linspace(0, 4 * np.pi, 4001))  # turning points at samples 500, 1500, 2500, 3500
+    turns = np.nonzero(np.diff(np.sign(np.diff(path))))[0] + 1
+    assert list(turns) == [500, 1500, 2500, 3500]
+    fine = drive(Actuator(varrho, B), path)
+    assert np.array_equal(fine[::10], drive(Actuator(varrho, B), path[::10]))
+    # ... and one that misses them (samples 7, 17, ...: 3 steps before and 7 after each turn) differs only by
+    # what it missed: it turns at its own extreme sample, delta below the path's (delta = |path at the turn -
+    # the nearer bracketing sample| = 5 (1 - cos(3 pi/1000)) = 2.2e-4), so it holds varrho delta off the fine
+    # output until both are back on a moving edge, where both equal varrho (gamma -+ B) exactly.
+    coarse = drive(Actuator(varrho, B), path[7::10])
+    delta = max(abs(path[i] - path[i - 3]) for i in turns)  # path[i - 3] is the nearer bracketing sample
+    diff = np.abs(fine[7::10] - coarse)
+    assert diff.max() == pytest.approx(varrho * delta, rel=1e-9)
+    u, out = path[7::10], fine[7::10]
+    on_edge = (out == varrho * (u - B)) | (out == varrho * (u + B))
+    assert on_edge.sum() > 100 and np.all(diff[on_edge] == 0.0)
 
 
 def test_thrust_limits_clamp_but_keep_the_play_memory():
