@@ -25,7 +25,7 @@ def _balance(riser: Riser, tau: float, d_mean: float, steps: int = 4000, dt: flo
     F = np.zeros(N)
     F[-1] = tau + d_mean
     plant.advance(tau, 1)  # leave the Taylor start behind
-    energies, losses, works = [], [], []
+    energies, losses, works, kinetic = [], [], [], []
     p_prev = plant.P[1, 1:] - plant.P[0, 1:]
     for _ in range(steps):
         p = plant.P[1, 1:].copy()
@@ -39,22 +39,27 @@ def _balance(riser: Riser, tau: float, d_mean: float, steps: int = 4000, dt: flo
         energies.append((e_minus, e_plus))
         losses.append(dt * vc @ (C * vc))
         works.append(F @ (p_plus - p_prev) / 2)
+        kinetic.append(0.5 * v_plus @ (M * v_plus))
         p_prev = p
     e = np.array(energies)
-    return e, np.array(losses), np.array(works)
+    return e, np.array(losses), np.array(works), np.array(kinetic)
 
 
 def test_undamped_unforced_energy_is_conserved():
     riser = Riser(EI=1.5e7, T=3.0e8, rho=500.0, c=0.0, w=1000.0, m=9.6e6, d_a=0.0)
-    e, loss, work = _balance(riser, 0.0, 0.0)
-    assert np.all(loss == 0) and np.all(work == 0)
+    e, _, _, kinetic = _balance(riser, 0.0, 0.0)
     drift = np.max(np.abs(e[:, 1] - e[0, 0])) / e[0, 0]
     assert drift < 1e-11
+    # and not conserved by standing still: from rest, 4 s is 0.7 rad of mode 1 (0.175 rad/s), so a good part
+    # of the energy (36 %; sin^2(0.7) = 42 % if mode 1 carried all of it) has become kinetic. A stencil that
+    # does not move (or moves without the restoring force) fails this or the drift above.
+    assert kinetic[0] < 1e-4 * e[0, 0]
+    assert 0.3 < kinetic[-1] / e[0, 0] < 0.5
 
 
 def test_damped_energy_decreases_by_exactly_the_damping_work():
     riser = Riser(EI=1.5e7, T=3.0e8, rho=500.0, c=200.0, w=1000.0, m=9.6e6, d_a=3.0e6)
-    e, loss, work = _balance(riser, 0.0, 0.0)
+    e, loss, _, _ = _balance(riser, 0.0, 0.0)
     assert np.all(np.diff(e[:, 1]) <= 1e-9 * e[0, 0])  # never increases
     drop = e[0, 0] - e[-1, 1]
     assert drop > 0.05 * e[0, 0]  # the damping is visible
@@ -64,6 +69,6 @@ def test_damped_energy_decreases_by_exactly_the_damping_work():
 
 def test_forced_energy_balance_includes_the_boundary_work():
     riser = Riser(EI=1.5e7, T=3.0e8, rho=500.0, c=1.0, w=1000.0, m=9.6e6, d_a=1.5e5)
-    e, loss, work = _balance(riser, tau=2.0e6, d_mean=3.0e5)
+    e, loss, work, _ = _balance(riser, tau=2.0e6, d_mean=3.0e5)
     change = e[-1, 1] - e[0, 0]
     assert change == pytest.approx(work.sum() - loss.sum(), rel=1e-8, abs=1e-9 * e[0, 0])
