@@ -54,8 +54,18 @@ def test_proposed_control_reproduces_the_independent_findings(paper_runs):
     """MODEL_NOTES: tip 10.1 m -> about 1.3 m over 100 s; |gamma| about 2e9 N in the first second."""
     r = paper_runs["adaptive_inverse"]
     assert r.column("p_tip")[0] == pytest.approx(12 * np.sin(1.0))
-    assert 1.1 < r.metrics.final_p_tip < 1.6
-    assert 1e9 < r.metrics.max_abs_gamma < 5e9
+    # The run is deterministic, so the model fixes these numbers; the tolerances leave room for round-off only.
+    # max |gamma| is reached 2.32 ms in (sample 116 of the every-step control), before the plant has moved
+    # (p(w) has changed by 6e-5 m): tau_d (15) starts at -kappa1 kappa3 p'(w) = -4.0e7 N, its differences drive
+    # alpha (17) to near B_m/beta = 8.3e6 within a few samples, (18) integrates lambda_hat to -233, and where x
+    # crosses zero |gamma| = |tau_d + lambda_hat beta alpha| = 233 x 1.2 x 8.3e6 = 2.3e9 N. 116 steps of
+    # arithmetic: a one-ulp change of any input (T, m, A, beta, nu, d) moves it by < 1e-15 (measured), while
+    # any changed term of (14)-(18) moves it by far more than 1e-9 (kappa3 +0.5 % moves it +0.5 %).
+    assert r.metrics.max_abs_gamma == pytest.approx(2.3157604264788e9, rel=1e-9)
+    # at that peak the backlash is on its moving edge: |tau| = varrho (|gamma| - B), varrho = 1, B = 3e6 N
+    assert r.metrics.max_abs_tau == pytest.approx(r.metrics.max_abs_gamma - 3.0e6, rel=1e-15)
+    # the final tip offset integrates 100 s (5e6 steps): one-ulp input changes move it by < 1e-8 (measured)
+    assert r.metrics.final_p_tip == pytest.approx(1.3465006, rel=1e-6)
     assert r.metrics.final_p_tip < paper_runs["none"].metrics.rms_p_tip  # better than no control
     lam = r.metrics.final_estimates["lambda_hat"]
     assert np.isfinite(lam) and lam != 0.0
