@@ -47,23 +47,32 @@ def ros_ctx(tmp_path, monkeypatch):
     rclpy.shutdown()
 
 
-def test_lockstep_run_reproduces_the_headless_run(tmp_path):
+def test_lockstep_run_reproduces_the_headless_run_to_the_last_bit(tmp_path):
     env = ros_env(tmp_path)
     res = riser_hil(tmp_path, env, "--mode", "lockstep", "--controller", "adaptive_inverse_sd", "--control-period",
                     "0.001", "--duration", "3", "--set", "riser.d_a=2e5", "--out", str(tmp_path / "hil"))
     assert res.returncode == 0, res.stderr + res.stdout
-    hil = read_trace(tmp_path / "hil" / "trace.csv")
+    hil = read_trace(tmp_path / "hil" / "trace.csv")  # written with %.17g: read back bit for bit
     params = params_with("control.controller=adaptive_inverse_sd", "control.period=0.001", "riser.d_a=2e5")
     headless = run(Scenario(params, 3.0))
     assert len(hil["t"]) == len(headless.trace) == 61
-    for col in ("p_tip", "slope", "shear3", "tau", "gamma", "x", "lambda_hat", "m_hat"):
-        assert np.max(np.abs(hil[col] - headless.column(col))) <= 1e-9 * max(1.0, np.max(np.abs(hil[col]))), col
-    field = np.load(tmp_path / "hil" / "field.npz")["p"]
-    assert np.max(np.abs(field - headless.field)) < 1e-9
+    assert list(hil) == list(headless.columns)
+    # time: riser-hil's t is the row's header stamp, exact ns, over 1e9 (hil.assemble: ns / 1e9); the headless t
+    # is n dt. Both must name the same ns stamp, one row per 0.05 s output period
+    stamps = np.arange(61, dtype=np.int64) * 50_000_000
+    assert np.array_equal(hil["t"], stamps / 1e9)
+    assert np.array_equal(np.rint(headless.column("t") * 1e9).astype(np.int64), stamps)
+    for col in headless.columns[1:]:  # every other column: equal, not close
+        assert np.array_equal(hil[col], headless.column(col)), (col, np.max(np.abs(hil[col] - headless.column(col))))
+    field = np.load(tmp_path / "hil" / "field.npz")
+    assert np.array_equal(field["p"], headless.field)
+    assert np.array_equal(field["t"], stamps / 1e9) and np.array_equal(field["s"], headless.s)
+    # every metric and every final estimate, exactly (summary.json floats round-trip by repr; NaN is null)
     summary = json.loads((tmp_path / "hil" / "summary.json").read_text())
-    assert summary["metrics"]["max_abs_p_tip"] == pytest.approx(headless.metrics.max_abs_p_tip, abs=1e-9)
-    assert summary["metrics"]["max_abs_tau"] == pytest.approx(headless.metrics.max_abs_tau, rel=1e-12)
-    assert summary["metrics"]["max_abs_gamma"] == pytest.approx(headless.metrics.max_abs_gamma, rel=1e-12)
+    expected = {key: None if isinstance(v, float) and np.isnan(v) else v for key, v in headless.metrics.as_dict().items()}
+    # the duration is a time too: riser-hil's is the last stamp (3.0), the headless one n dt (3.0000000000000004)
+    assert round(summary["metrics"].pop("duration") * 1e9) == round(expected.pop("duration") * 1e9) == stamps[-1]
+    assert summary["metrics"] == expected
     assert (tmp_path / "hil" / "vessel_offset.png").exists()
 
 
