@@ -73,10 +73,10 @@ def test_bad_rt_priority_is_one_clear_line(tmp_path, priority):
     assert not (tmp_path / "o" / "logs" / "pids.json").exists()  # refused before any node was started
 
 
-def test_cpu_latency_request_holds_while_open(tmp_path):
+def test_cpu_latency_request_writes_its_value_to_a_stand_in_file_and_closes_it(tmp_path):
     from riser_plant.rt_tuning import CpuLatencyRequest
 
-    fake = tmp_path / "cpu_dma_latency"
+    fake = tmp_path / "cpu_dma_latency"  # a regular file: what is written, not what the kernel does with it
     fake.write_bytes(b"")
     with CpuLatencyRequest(0, path=str(fake)) as req:
         assert req.fd is not None
@@ -85,6 +85,27 @@ def test_cpu_latency_request_holds_while_open(tmp_path):
     with pytest.raises(RiserError, match="--cpu-latency-qos: cannot write .*run without --cpu-latency-qos"):
         with CpuLatencyRequest(0, path=str(tmp_path / "missing" / "file")):
             pass
+
+
+def _cpu_latency_target() -> int:
+    """The kernel's current PM QoS CPU latency target [us] (the minimum of all open requests)."""
+    with open(CPU_LATENCY_FILE, "rb") as fh:
+        return struct.unpack("i", fh.read(4))[0]
+
+
+@pytest.mark.skipif(not os.access(CPU_LATENCY_FILE, os.W_OK),
+                    reason=f"this machine cannot do it: {CPU_LATENCY_FILE} is missing or not writable here (root "
+                    "on most systems); the stand-in file test covers what CpuLatencyRequest writes")
+def test_cpu_latency_request_holds_the_kernel_target_while_open():
+    from riser_plant.rt_tuning import CpuLatencyRequest
+
+    ours = 7  # us: an unusual value, so the target read back is ours and not another process's request
+    before = _cpu_latency_target()
+    if before <= ours:
+        pytest.skip(f"another process holds a CPU latency request of {before} us <= {ours} us: ours cannot be seen")
+    with CpuLatencyRequest(ours):
+        assert _cpu_latency_target() == ours  # the kernel applies it while the file is open
+    assert _cpu_latency_target() != ours  # and drops it when the file is closed
 
 
 @pytest.mark.skipif(not fifo_permitted(10), reason="this machine cannot do it: SCHED_FIFO priority 10 is not "

@@ -1,5 +1,5 @@
 """The ROS 2 graph as real processes: message exchange, lockstep = headless, realtime pacing, watchdog,
-clean shutdown, the colcon install layout and the launch file."""
+clean shutdown, the colcon install layout, and what the launch file declares (run against stand-ins)."""
 from __future__ import annotations
 
 import ast
@@ -324,7 +324,10 @@ def _load_launch_description():
                 sys.modules[k] = v
 
 
-def test_launch_file_starts_the_riser_hil_graph_with_the_same_parameters(colcon_install):
+def test_launch_file_run_against_launch_stand_ins_declares_the_riser_hil_graph(colcon_install):
+    """launch and launch_ros are not on PyPI at a Jazzy version (checked: no ros-launch / launch-ros wheels; the
+    PyPI `launch` is an unrelated 2017 package), so hil.launch.py is executed against recording stand-ins: this
+    checks what it declares (nodes, packages, executables, parameters, prefix), not that ros2 launch starts it."""
     from riser_plant.hil import NODES
 
     items, scope = _load_launch_description()
