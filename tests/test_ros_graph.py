@@ -165,6 +165,9 @@ def test_realtime_is_paced_by_the_wall_clock(tmp_path):
 
 
 def test_actuator_watchdog_and_lifecycle(tmp_path, ros_ctx):
+    """Checked on stamps, counts and the log, never on the test's clock: the actuator stamps an answer with its
+    command's stamp (here k ms) and a watchdog zero with its own clock (no use_sim_time: ROS time, ~1.7e18 ns),
+    so every message says which it is; one publisher delivers them to the probe reliably and in order."""
     from geometry_msgs.msg import WrenchStamped
     from lifecycle_msgs.msg import Transition
     from lifecycle_msgs.srv import ChangeState
@@ -175,8 +178,10 @@ def test_actuator_watchdog_and_lifecycle(tmp_path, ros_ctx):
     from riser_msgs_py.node_utils import make_executor
 
     env, context = ros_ctx
+    timeout = 0.5
+    timeout_ns = int(timeout * 1e9)
     pfile = tmp_path / "params.yaml"
-    pfile.write_text(to_ros_yaml(merge(params_with(), {"hil.watchdog_timeout": 0.3}, "test")))
+    pfile.write_text(to_ros_yaml(merge(params_with(), {"hil.watchdog_timeout": timeout}, "test")))
     act = start(node_cmd("riser_plant.actuator_node", pfile), env, tmp_path / "act.log")
     node = Node("probe")
     thrust: list[tuple[int, float]] = []
@@ -185,35 +190,82 @@ def test_actuator_watchdog_and_lifecycle(tmp_path, ros_ctx):
     ex = make_executor()
     ex.add_node(node)
     spin = lambda: ex.spin_once(timeout_sec=0.05)  # noqa: E731
+    sent: set[int] = set()
+    model = Actuator(1.0, 3.0e6)  # the true backlash of paper.yaml (B = 3e6 N), to predict every answer
+
+    def is_zero(msg: tuple[int, float]) -> bool:  # a watchdog message: stamped by the actuator's clock
+        return msg[0] not in sent
+
+    def command(ms: int, gamma: float) -> tuple[int, float]:
+        """Send a command, wait for its answer (the first thrust with its stamp after now); returns it."""
+        ns, start_at = ms * 1_000_000, len(thrust)
+        sent.add(ns)
+        pub.publish(cv.wrench_msg(gamma, ns))
+        assert wait_for(lambda: any(t[0] == ns for t in thrust[start_at:]), 10, spin), f"no answer to {ms} ms"
+        return next(t for t in thrust[start_at:] if t[0] == ns)
+
+    cli = node.create_client(ChangeState, "/backlash_actuator/change_state")
+
+    def transition(tid: int) -> None:
+        fut = cli.call_async(ChangeState.Request(transition=Transition(id=tid)))
+        assert wait_for(fut.done, 10, spin) and fut.result().success
+
     try:
         assert wait_for(lambda: pub.get_subscription_count() > 0 and node.count_publishers(c.THRUST) > 0, 30, spin)
-        assert wait_for(lambda: bool(thrust), 5, spin)  # no command yet: the watchdog already says zero
-        assert thrust[-1][1] == 0.0
-        thrust.clear()
-        for i, gamma in enumerate((5.0e6, 6.0e6, 6.0e6)):
-            pub.publish(cv.wrench_msg(gamma, (i + 1) * 1_000_000))
-        assert wait_for(lambda: len(thrust) >= 3, 10, spin)
-        assert thrust[:3] == [(1_000_000, 2.0e6), (2_000_000, 3.0e6), (3_000_000, 3.0e6)]  # backlash B = 3e6
-        pub.publish(cv.wrench_msg(9.0e6, 2_000_000))  # a re-sent stamp is answered, not re-applied
-        assert wait_for(lambda: len(thrust) >= 4, 10, spin) and thrust[3] == (2_000_000, 3.0e6)
-        t_stop = time.monotonic()
-        assert wait_for(lambda: len(thrust) >= 5, 10, spin)  # silence: the watchdog fires
-        assert thrust[4][1] == 0.0 and time.monotonic() - t_stop >= 0.25
-        # lifecycle: deactivate from another process (this one); commands are then ignored
-        cli = node.create_client(ChangeState, "/backlash_actuator/change_state")
-        assert cli.wait_for_service(timeout_sec=10)
-        fut = cli.call_async(ChangeState.Request(transition=Transition(id=Transition.TRANSITION_DEACTIVATE)))
-        assert wait_for(fut.done, 10, spin) and fut.result().success
-        n = len(thrust)
-        pub.publish(cv.wrench_msg(1.0e7, 9_000_000))
-        wait_for(lambda: False, 1.0, spin)
-        assert len(thrust) == n
+        # no command yet: the watchdog already commands zero thrust
+        assert wait_for(lambda: bool(thrust), 10 * timeout + 10, spin)
+        assert is_zero(thrust[0]) and thrust[0][1] == 0.0 and thrust[0][0] > 10**18
+        # commands flowing: each answered once, with its stamp, through the backlash from zero (the play was
+        # reset by the watchdog); a re-sent stamp is answered again but not applied
+        expected = [(ms * 1_000_000, model.update(g)) for ms, g in ((1, 5.0e6), (2, 6.0e6), (3, 6.0e6))]
+        assert expected == [(1_000_000, 2.0e6), (2_000_000, 3.0e6), (3_000_000, 3.0e6)]
+        first = command(1, 5.0e6)
+        begin = thrust.index(first)
+        command(2, 6.0e6)
+        command(3, 6.0e6)
+        assert command(2, 9.0e6) == (2_000_000, 3.0e6)  # answered with the thrust in force, 9e6 not applied
+        expected.append((2_000_000, 3.0e6))
+        # back to back, each command after the previous answer, for 3 watchdog periods of the test's clock (the
+        # stimulus has to outlast the timeout; nothing is asserted on time): a watchdog firing while commands
+        # flow would put a clock-stamped zero among the answers, and reset the play
+        ms, stop_at = 3, time.monotonic() + 3 * timeout
+        while time.monotonic() < stop_at or ms < 50:
+            ms += 1
+            gamma = 6.0e6 + 4.0e6 * np.sin(0.05 * ms)  # moves the play both ways
+            expected.append((ms * 1_000_000, model.update(gamma)))
+            command(ms, gamma)
+        ms += 1
+        expected.append((ms * 1_000_000, model.update(1.0e7)))  # ends at 7e6, far from the zero a reset gives
+        end = thrust.index(command(ms, 1.0e7))
+        assert expected[-1][1] == 7.0e6
+        assert thrust[begin:end + 1] == expected  # no zero, nothing missing, nothing twice, every value right
+        # silence: the watchdog commands zero, once per timeout, with clock stamps at least a timeout apart
+        # (the actuator's clock; a slow machine only makes them further apart)
+        assert wait_for(lambda: sum(map(is_zero, thrust[end:])) >= 2, 20 * timeout + 10, spin)
+        zeros = [t for t in thrust[end:] if is_zero(t)]
+        assert thrust[end + 1:] == zeros and all(v == 0.0 for _, v in zeros)
+        assert all(b[0] - a[0] >= timeout_ns for a, b in zip(zeros, zeros[1:])), zeros
+        # commands resume: the play restarted from zero (5e6 from 7e6 would hold 7e6)
+        ms += 1
+        model.state[0] = 0.0
+        assert command(ms, 5.0e6) == (ms * 1_000_000, model.update(5.0e6)) == (ms * 1_000_000, 2.0e6)
+        # lifecycle: deactivated, a command is ignored, not applied; activated again, the next one is answered
+        transition(Transition.TRANSITION_DEACTIVATE)
+        ms += 1
+        ignored = ms * 1_000_000
+        sent.add(ignored)
+        pub.publish(cv.wrench_msg(2.0e7, ignored))  # applied, it would leave the play at 1.7e7
+        transition(Transition.TRANSITION_ACTIVATE)
+        ms += 1
+        # from 2e6 (or 0, if a watchdog zero came first) 1e7 gives 7e6; after the ignored 2e7 it would give 1.3e7
+        assert command(ms, 1.0e7) == (ms * 1_000_000, 7.0e6)
+        assert ignored not in [t[0] for t in thrust]
     finally:
         stop(act)
         ex.shutdown()
         node.destroy_node()
     log = (tmp_path / "act.log").read_text()
-    assert "watchdog: no command for 0.3 s, zero thrust" in log and "commands resumed" in log
+    assert "watchdog: no command for 0.5 s, zero thrust" in log and "commands resumed" in log
 
 
 def test_stopping_the_launcher_leaves_no_process_behind(tmp_path):
