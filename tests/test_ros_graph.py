@@ -268,29 +268,42 @@ def test_actuator_watchdog_and_lifecycle(tmp_path, ros_ctx):
     assert "watchdog: no command for 0.5 s, zero thrust" in log and "commands resumed" in log
 
 
+def _simulated(progress: Path) -> float:
+    """The latest simulated time riser-hil reports having received ("  simulated   1.23 / ..."), 0 before any."""
+    text = progress.read_text() if progress.exists() else ""
+    return max([float(line.split()[1]) for line in text.splitlines() if line.strip().startswith("simulated ")],
+               default=0.0)
+
+
 def test_stopping_the_launcher_leaves_no_process_behind(tmp_path):
     env = ros_env(tmp_path)
     out = tmp_path / "run"
-    proc = subprocess.Popen(HIL + ["--controller", "he2011", "--control-period", "0.001", "--duration", "600",
-                                   "--no-figures", "--out", str(out)], env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    progress = tmp_path / "riser-hil.stderr"
+    with open(progress, "w") as fh:
+        proc = subprocess.Popen(HIL + ["--controller", "he2011", "--control-period", "0.001", "--duration", "600",
+                                       "--no-figures", "--out", str(out)], env=env, stdout=subprocess.DEVNULL,
+                                stderr=fh, cwd=tmp_path)
     try:
         assert wait_for(lambda: (out / "logs" / "plant.log").exists()
                         and "graph connected" in (out / "logs" / "plant.log").read_text(), 120)
         pids = json.loads((out / "logs" / "pids.json").read_text())
         assert set(pids) == {"plant", "backlash_actuator", "controller"}
         assert all(pid_alive(p) for p in pids.values())
-        wait_for(lambda: False, 1.5)  # let it run a little
+        # interrupt once riser-hil has received rows up to t = 0.1 s (its progress line), not after a fixed time
+        assert wait_for(lambda: _simulated(progress) >= 0.1 or proc.poll() is not None, 300), progress.read_text()
         proc.send_signal(signal.SIGINT)
-        stdout, stderr = proc.communicate(timeout=60)
+        proc.wait(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
+            proc.wait(timeout=10)
+    stderr = progress.read_text()
     assert proc.returncode == 130, stderr
     assert "interrupted" in stderr
     assert not [n for n, p in pids.items() if pid_alive(p)]
-    trace = read_trace(out / "trace.csv")  # what was received before the interrupt is written
-    assert len(trace["t"]) >= 2 and trace["t"][0] == 0.0
+    # what was received before the interrupt is written: every output period from 0 on (stamps), no gap
+    t = read_trace(out / "trace.csv")["t"]
+    assert len(t) >= 3 and np.array_equal(t, np.arange(len(t)) * 50_000_000 / 1e9), t
 
 
 @pytest.fixture(scope="module")
