@@ -15,7 +15,11 @@ from rosutil import ros_env
 from riser_core.errors import RiserError
 from riser_plant.rt_tuning import CPU_LATENCY_FILE, fifo_permitted
 
-rclpy = pytest.importorskip("rclpy")
+try:  # rclpy is pinned in requirements.lock: an install without it is broken, never a reason to skip
+    import rclpy  # noqa: F401  (riser-hil and the nodes these tests start need it)
+except ImportError as exc:
+    raise ImportError(f"rclpy (ros-rclpy, pinned in requirements.lock) cannot be imported: {exc}; "
+                      "the environment is broken: rebuild it with `make venv`") from exc
 
 HIL = [sys.executable, "-m", "riser_plant.hil"]
 
@@ -69,10 +73,10 @@ def test_bad_rt_priority_is_one_clear_line(tmp_path, priority):
     assert not (tmp_path / "o" / "logs" / "pids.json").exists()  # refused before any node was started
 
 
-def test_cpu_latency_request_holds_while_open(tmp_path):
+def test_cpu_latency_request_writes_its_value_to_a_stand_in_file_and_closes_it(tmp_path):
     from riser_plant.rt_tuning import CpuLatencyRequest
 
-    fake = tmp_path / "cpu_dma_latency"
+    fake = tmp_path / "cpu_dma_latency"  # a regular file: what is written, not what the kernel does with it
     fake.write_bytes(b"")
     with CpuLatencyRequest(0, path=str(fake)) as req:
         assert req.fd is not None
@@ -83,7 +87,29 @@ def test_cpu_latency_request_holds_while_open(tmp_path):
             pass
 
 
-@pytest.mark.skipif(not fifo_permitted(10), reason="SCHED_FIFO is not permitted on this machine")
+def _cpu_latency_target() -> int:
+    """The kernel's current PM QoS CPU latency target [us] (the minimum of all open requests)."""
+    with open(CPU_LATENCY_FILE, "rb") as fh:
+        return struct.unpack("i", fh.read(4))[0]
+
+
+@pytest.mark.skipif(not os.access(CPU_LATENCY_FILE, os.W_OK),
+                    reason=f"this machine cannot do it: {CPU_LATENCY_FILE} is missing or not writable here (root "
+                    "on most systems); the stand-in file test covers what CpuLatencyRequest writes")
+def test_cpu_latency_request_holds_the_kernel_target_while_open():
+    from riser_plant.rt_tuning import CpuLatencyRequest
+
+    ours = 7  # us: an unusual value, so the target read back is ours and not another process's request
+    before = _cpu_latency_target()
+    if before <= ours:
+        pytest.skip(f"another process holds a CPU latency request of {before} us <= {ours} us: ours cannot be seen")
+    with CpuLatencyRequest(ours):
+        assert _cpu_latency_target() == ours  # the kernel applies it while the file is open
+    assert _cpu_latency_target() != ours  # and drops it when the file is closed
+
+
+@pytest.mark.skipif(not fifo_permitted(10), reason="this machine cannot do it: SCHED_FIFO priority 10 is not "
+                    "permitted here (needs CAP_SYS_NICE or an rtprio limit, ulimit -r)")
 def test_rt_priority_puts_the_three_nodes_on_sched_fifo(tmp_path):
     env = ros_env(tmp_path)
     args = ["--mode", "realtime", "--rtf", "1", "--controller", "adaptive_inverse_sd", "--control-period", "0.001",

@@ -1,5 +1,5 @@
 """The ROS 2 graph as real processes: message exchange, lockstep = headless, realtime pacing, watchdog,
-clean shutdown, the colcon install layout and the launch file."""
+clean shutdown, the colcon install layout, and what the launch file declares (run against stand-ins)."""
 from __future__ import annotations
 
 import ast
@@ -23,7 +23,11 @@ from riser_core.outputs import read_trace
 from riser_core.params import merge, to_ros_yaml
 from riser_core.simulation import Scenario, run
 
-rclpy = pytest.importorskip("rclpy")
+try:  # rclpy is pinned in requirements.lock: an install without it is broken, never a reason to skip
+    import rclpy
+except ImportError as exc:
+    raise ImportError(f"rclpy (ros-rclpy, pinned in requirements.lock) cannot be imported: {exc}; "
+                      "the environment is broken: rebuild it with `make venv`") from exc
 
 HIL = [sys.executable, "-m", "riser_plant.hil"]
 
@@ -43,23 +47,32 @@ def ros_ctx(tmp_path, monkeypatch):
     rclpy.shutdown()
 
 
-def test_lockstep_run_reproduces_the_headless_run(tmp_path):
+def test_lockstep_run_reproduces_the_headless_run_to_the_last_bit(tmp_path):
     env = ros_env(tmp_path)
     res = riser_hil(tmp_path, env, "--mode", "lockstep", "--controller", "adaptive_inverse_sd", "--control-period",
                     "0.001", "--duration", "3", "--set", "riser.d_a=2e5", "--out", str(tmp_path / "hil"))
     assert res.returncode == 0, res.stderr + res.stdout
-    hil = read_trace(tmp_path / "hil" / "trace.csv")
+    hil = read_trace(tmp_path / "hil" / "trace.csv")  # written with %.17g: read back bit for bit
     params = params_with("control.controller=adaptive_inverse_sd", "control.period=0.001", "riser.d_a=2e5")
     headless = run(Scenario(params, 3.0))
     assert len(hil["t"]) == len(headless.trace) == 61
-    for col in ("p_tip", "slope", "shear3", "tau", "gamma", "x", "lambda_hat", "m_hat"):
-        assert np.max(np.abs(hil[col] - headless.column(col))) <= 1e-9 * max(1.0, np.max(np.abs(hil[col]))), col
-    field = np.load(tmp_path / "hil" / "field.npz")["p"]
-    assert np.max(np.abs(field - headless.field)) < 1e-9
+    assert list(hil) == list(headless.columns)
+    # time: riser-hil's t is the row's header stamp, exact ns, over 1e9 (hil.assemble: ns / 1e9); the headless t
+    # is n dt. Both must name the same ns stamp, one row per 0.05 s output period
+    stamps = np.arange(61, dtype=np.int64) * 50_000_000
+    assert np.array_equal(hil["t"], stamps / 1e9)
+    assert np.array_equal(np.rint(headless.column("t") * 1e9).astype(np.int64), stamps)
+    for col in headless.columns[1:]:  # every other column: equal, not close
+        assert np.array_equal(hil[col], headless.column(col)), (col, np.max(np.abs(hil[col] - headless.column(col))))
+    field = np.load(tmp_path / "hil" / "field.npz")
+    assert np.array_equal(field["p"], headless.field)
+    assert np.array_equal(field["t"], stamps / 1e9) and np.array_equal(field["s"], headless.s)
+    # every metric and every final estimate, exactly (summary.json floats round-trip by repr; NaN is null)
     summary = json.loads((tmp_path / "hil" / "summary.json").read_text())
-    assert summary["metrics"]["max_abs_p_tip"] == pytest.approx(headless.metrics.max_abs_p_tip, abs=1e-9)
-    assert summary["metrics"]["max_abs_tau"] == pytest.approx(headless.metrics.max_abs_tau, rel=1e-12)
-    assert summary["metrics"]["max_abs_gamma"] == pytest.approx(headless.metrics.max_abs_gamma, rel=1e-12)
+    expected = {key: None if isinstance(v, float) and np.isnan(v) else v for key, v in headless.metrics.as_dict().items()}
+    # the duration is a time too: riser-hil's is the last stamp (3.0), the headless one n dt (3.0000000000000004)
+    assert round(summary["metrics"].pop("duration") * 1e9) == round(expected.pop("duration") * 1e9) == stamps[-1]
+    assert summary["metrics"] == expected
     assert (tmp_path / "hil" / "vessel_offset.png").exists()
 
 
@@ -152,6 +165,9 @@ def test_realtime_is_paced_by_the_wall_clock(tmp_path):
 
 
 def test_actuator_watchdog_and_lifecycle(tmp_path, ros_ctx):
+    """Checked on stamps, counts and the log, never on the test's clock: the actuator stamps an answer with its
+    command's stamp (here k ms) and a watchdog zero with its own clock (no use_sim_time: ROS time, ~1.7e18 ns),
+    so every message says which it is; one publisher delivers them to the probe reliably and in order."""
     from geometry_msgs.msg import WrenchStamped
     from lifecycle_msgs.msg import Transition
     from lifecycle_msgs.srv import ChangeState
@@ -162,8 +178,10 @@ def test_actuator_watchdog_and_lifecycle(tmp_path, ros_ctx):
     from riser_msgs_py.node_utils import make_executor
 
     env, context = ros_ctx
+    timeout = 0.5
+    timeout_ns = int(timeout * 1e9)
     pfile = tmp_path / "params.yaml"
-    pfile.write_text(to_ros_yaml(merge(params_with(), {"hil.watchdog_timeout": 0.3}, "test")))
+    pfile.write_text(to_ros_yaml(merge(params_with(), {"hil.watchdog_timeout": timeout}, "test")))
     act = start(node_cmd("riser_plant.actuator_node", pfile), env, tmp_path / "act.log")
     node = Node("probe")
     thrust: list[tuple[int, float]] = []
@@ -172,67 +190,128 @@ def test_actuator_watchdog_and_lifecycle(tmp_path, ros_ctx):
     ex = make_executor()
     ex.add_node(node)
     spin = lambda: ex.spin_once(timeout_sec=0.05)  # noqa: E731
+    sent: set[int] = set()
+    model = Actuator(1.0, 3.0e6)  # the true backlash of paper.yaml (B = 3e6 N), to predict every answer
+
+    def is_zero(msg: tuple[int, float]) -> bool:  # a watchdog message: stamped by the actuator's clock
+        return msg[0] not in sent
+
+    def command(ms: int, gamma: float) -> tuple[int, float]:
+        """Send a command, wait for its answer (the first thrust with its stamp after now); returns it."""
+        ns, start_at = ms * 1_000_000, len(thrust)
+        sent.add(ns)
+        pub.publish(cv.wrench_msg(gamma, ns))
+        assert wait_for(lambda: any(t[0] == ns for t in thrust[start_at:]), 10, spin), f"no answer to {ms} ms"
+        return next(t for t in thrust[start_at:] if t[0] == ns)
+
+    cli = node.create_client(ChangeState, "/backlash_actuator/change_state")
+
+    def transition(tid: int) -> None:
+        fut = cli.call_async(ChangeState.Request(transition=Transition(id=tid)))
+        assert wait_for(fut.done, 10, spin) and fut.result().success
+
     try:
         assert wait_for(lambda: pub.get_subscription_count() > 0 and node.count_publishers(c.THRUST) > 0, 30, spin)
-        assert wait_for(lambda: bool(thrust), 5, spin)  # no command yet: the watchdog already says zero
-        assert thrust[-1][1] == 0.0
-        thrust.clear()
-        for i, gamma in enumerate((5.0e6, 6.0e6, 6.0e6)):
-            pub.publish(cv.wrench_msg(gamma, (i + 1) * 1_000_000))
-        assert wait_for(lambda: len(thrust) >= 3, 10, spin)
-        assert thrust[:3] == [(1_000_000, 2.0e6), (2_000_000, 3.0e6), (3_000_000, 3.0e6)]  # backlash B = 3e6
-        pub.publish(cv.wrench_msg(9.0e6, 2_000_000))  # a re-sent stamp is answered, not re-applied
-        assert wait_for(lambda: len(thrust) >= 4, 10, spin) and thrust[3] == (2_000_000, 3.0e6)
-        t_stop = time.monotonic()
-        assert wait_for(lambda: len(thrust) >= 5, 10, spin)  # silence: the watchdog fires
-        assert thrust[4][1] == 0.0 and time.monotonic() - t_stop >= 0.25
-        # lifecycle: deactivate from another process (this one); commands are then ignored
-        cli = node.create_client(ChangeState, "/backlash_actuator/change_state")
-        assert cli.wait_for_service(timeout_sec=10)
-        fut = cli.call_async(ChangeState.Request(transition=Transition(id=Transition.TRANSITION_DEACTIVATE)))
-        assert wait_for(fut.done, 10, spin) and fut.result().success
-        n = len(thrust)
-        pub.publish(cv.wrench_msg(1.0e7, 9_000_000))
-        wait_for(lambda: False, 1.0, spin)
-        assert len(thrust) == n
+        # no command yet: the watchdog already commands zero thrust
+        assert wait_for(lambda: bool(thrust), 10 * timeout + 10, spin)
+        assert is_zero(thrust[0]) and thrust[0][1] == 0.0 and thrust[0][0] > 10**18
+        # commands flowing: each answered once, with its stamp, through the backlash from zero (the play was
+        # reset by the watchdog); a re-sent stamp is answered again but not applied
+        expected = [(ms * 1_000_000, model.update(g)) for ms, g in ((1, 5.0e6), (2, 6.0e6), (3, 6.0e6))]
+        assert expected == [(1_000_000, 2.0e6), (2_000_000, 3.0e6), (3_000_000, 3.0e6)]
+        first = command(1, 5.0e6)
+        begin = thrust.index(first)
+        command(2, 6.0e6)
+        command(3, 6.0e6)
+        assert command(2, 9.0e6) == (2_000_000, 3.0e6)  # answered with the thrust in force, 9e6 not applied
+        expected.append((2_000_000, 3.0e6))
+        # back to back, each command after the previous answer, for 3 watchdog periods of the test's clock (the
+        # stimulus has to outlast the timeout; nothing is asserted on time): a watchdog firing while commands
+        # flow would put a clock-stamped zero among the answers, and reset the play
+        ms, stop_at = 3, time.monotonic() + 3 * timeout
+        while time.monotonic() < stop_at or ms < 50:
+            ms += 1
+            gamma = 6.0e6 + 4.0e6 * np.sin(0.05 * ms)  # moves the play both ways
+            expected.append((ms * 1_000_000, model.update(gamma)))
+            command(ms, gamma)
+        ms += 1
+        expected.append((ms * 1_000_000, model.update(1.0e7)))  # ends at 7e6, far from the zero a reset gives
+        end = thrust.index(command(ms, 1.0e7))
+        assert expected[-1][1] == 7.0e6
+        assert thrust[begin:end + 1] == expected  # no zero, nothing missing, nothing twice, every value right
+        # silence: the watchdog commands zero, once per timeout, with clock stamps at least a timeout apart
+        # (the actuator's clock; a slow machine only makes them further apart)
+        assert wait_for(lambda: sum(map(is_zero, thrust[end:])) >= 2, 20 * timeout + 10, spin)
+        zeros = [t for t in thrust[end:] if is_zero(t)]
+        assert thrust[end + 1:] == zeros and all(v == 0.0 for _, v in zeros)
+        assert all(b[0] - a[0] >= timeout_ns for a, b in zip(zeros, zeros[1:])), zeros
+        # commands resume: the play restarted from zero (5e6 from 7e6 would hold 7e6)
+        ms += 1
+        model.state[0] = 0.0
+        assert command(ms, 5.0e6) == (ms * 1_000_000, model.update(5.0e6)) == (ms * 1_000_000, 2.0e6)
+        # lifecycle: deactivated, a command is ignored, not applied; activated again, the next one is answered
+        transition(Transition.TRANSITION_DEACTIVATE)
+        ms += 1
+        ignored = ms * 1_000_000
+        sent.add(ignored)
+        pub.publish(cv.wrench_msg(2.0e7, ignored))  # applied, it would leave the play at 1.7e7
+        transition(Transition.TRANSITION_ACTIVATE)
+        ms += 1
+        # from 2e6 (or 0, if a watchdog zero came first) 1e7 gives 7e6; after the ignored 2e7 it would give 1.3e7
+        assert command(ms, 1.0e7) == (ms * 1_000_000, 7.0e6)
+        assert ignored not in [t[0] for t in thrust]
     finally:
         stop(act)
         ex.shutdown()
         node.destroy_node()
     log = (tmp_path / "act.log").read_text()
-    assert "watchdog: no command for 0.3 s, zero thrust" in log and "commands resumed" in log
+    assert "watchdog: no command for 0.5 s, zero thrust" in log and "commands resumed" in log
+
+
+def _simulated(progress: Path) -> float:
+    """The latest simulated time riser-hil reports having received ("  simulated   1.23 / ..."), 0 before any."""
+    text = progress.read_text() if progress.exists() else ""
+    return max([float(line.split()[1]) for line in text.splitlines() if line.strip().startswith("simulated ")],
+               default=0.0)
 
 
 def test_stopping_the_launcher_leaves_no_process_behind(tmp_path):
     env = ros_env(tmp_path)
     out = tmp_path / "run"
-    proc = subprocess.Popen(HIL + ["--controller", "he2011", "--control-period", "0.001", "--duration", "600",
-                                   "--no-figures", "--out", str(out)], env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    progress = tmp_path / "riser-hil.stderr"
+    with open(progress, "w") as fh:
+        proc = subprocess.Popen(HIL + ["--controller", "he2011", "--control-period", "0.001", "--duration", "600",
+                                       "--no-figures", "--out", str(out)], env=env, stdout=subprocess.DEVNULL,
+                                stderr=fh, cwd=tmp_path)
     try:
         assert wait_for(lambda: (out / "logs" / "plant.log").exists()
                         and "graph connected" in (out / "logs" / "plant.log").read_text(), 120)
         pids = json.loads((out / "logs" / "pids.json").read_text())
         assert set(pids) == {"plant", "backlash_actuator", "controller"}
         assert all(pid_alive(p) for p in pids.values())
-        wait_for(lambda: False, 1.5)  # let it run a little
+        # interrupt once riser-hil has received rows up to t = 0.1 s (its progress line), not after a fixed time
+        assert wait_for(lambda: _simulated(progress) >= 0.1 or proc.poll() is not None, 300), progress.read_text()
         proc.send_signal(signal.SIGINT)
-        stdout, stderr = proc.communicate(timeout=60)
+        proc.wait(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
+            proc.wait(timeout=10)
+    stderr = progress.read_text()
     assert proc.returncode == 130, stderr
     assert "interrupted" in stderr
     assert not [n for n, p in pids.items() if pid_alive(p)]
-    trace = read_trace(out / "trace.csv")  # what was received before the interrupt is written
-    assert len(trace["t"]) >= 2 and trace["t"][0] == 0.0
+    # what was received before the interrupt is written: every output period from 0 on (stamps), no gap
+    t = read_trace(out / "trace.csv")["t"]
+    assert len(t) >= 3 and np.array_equal(t, np.arange(len(t)) * 50_000_000 / 1e9), t
 
 
 @pytest.fixture(scope="module")
 def colcon_install(tmp_path_factory):
     colcon = shutil.which("colcon") or str(Path(sys.executable).parent / "colcon")
-    if not Path(colcon).exists():
-        pytest.skip("colcon is not installed in this environment")
+    if not Path(colcon).exists():  # pinned in requirements.lock: missing means a broken install, not a skip
+        pytest.fail(f"colcon (colcon-common-extensions, pinned in requirements.lock) is not installed: neither on "
+                    f"PATH nor at {colcon}; rebuild the environment with `make venv`", pytrace=False)
     ws = tmp_path_factory.mktemp("ws")
     env = dict(os.environ, AMENT_PREFIX_PATH=str(Path(sys.prefix)))
     res = subprocess.run([colcon, "build", "--base-paths", str(REPO / "riser_msgs_py"), str(REPO / "riser_plant"),
@@ -310,7 +389,10 @@ def _load_launch_description():
                 sys.modules[k] = v
 
 
-def test_launch_file_starts_the_riser_hil_graph_with_the_same_parameters(colcon_install):
+def test_launch_file_run_against_launch_stand_ins_declares_the_riser_hil_graph(colcon_install):
+    """launch and launch_ros are not on PyPI at a Jazzy version (checked: no ros-launch / launch-ros wheels; the
+    PyPI `launch` is an unrelated 2017 package), so hil.launch.py is executed against recording stand-ins: this
+    checks what it declares (nodes, packages, executables, parameters, prefix), not that ros2 launch starts it."""
     from riser_plant.hil import NODES
 
     items, scope = _load_launch_description()
