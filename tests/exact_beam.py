@@ -37,9 +37,11 @@ def exact_frequencies(count: int, EI: float, T: float, rho: float, w: float, m: 
     omega_hi = omega_hi or (count + 2) * np.pi * c / w
     grid = np.linspace(1e-6 * omega_hi, omega_hi, samples)
     det = np.array([np.linalg.det(char_matrix(o, EI, T, rho, w, m)) for o in grid])
+    def f(o):
+        return np.linalg.det(char_matrix(o, EI, T, rho, w, m))
+
     roots = []
     for i in np.nonzero(np.sign(det[:-1]) * np.sign(det[1:]) < 0)[0]:
-        f = lambda o: np.linalg.det(char_matrix(o, EI, T, rho, w, m))
         roots.append(brentq(f, grid[i], grid[i + 1], xtol=1e-15, rtol=1e-15, maxiter=200))
         if len(roots) == count:
             break

@@ -12,7 +12,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Callable
+from collections.abc import Callable
 
 REPO = Path(__file__).resolve().parents[1]
 _domains = itertools.count(20 + (os.getpid() % 4) * 30)  # 20..139: disjoint from other test files' ranges
