@@ -15,6 +15,7 @@
   <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- rosbag2/ (bag I/O) also needs the pip packages mcap and rosbags: declared in setup.py install_requires -->
   <test_depend>python3-pytest</test_depend>
   <export>
     <build_type>ament_python</build_type>

@@ -14,7 +14,8 @@ setup(
         ("share/" + package_name + "/config", glob("config/*.yaml")),
         ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
     ],
-    install_requires=["setuptools"],
+    # rosbag2/ reads and writes bags with these (no rosdep keys for them: pip, as in requirements.lock)
+    install_requires=["setuptools", "mcap", "rosbags", "PyYAML", "numpy"],
     zip_safe=True,
     maintainer="riser-twin maintainers",
     maintainer_email="riser-twin@example.com",

@@ -1,4 +1,4 @@
-"""Conversions between SI values and the contract's messages (contract.py), and small node utilities."""
+"""Conversions between SI values and the contract's messages (contract.py): stamps, sensors, wrenches, named vectors."""
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
