@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 RESULTS ?= results
 
-.PHONY: demo test lint venv bench bench-hil bench-bags clean
+.PHONY: demo test lint mutants venv bench bench-hil bench-bags clean
 
 venv: $(STAMP)
 
@@ -53,6 +53,10 @@ test: lint
 
 bench: $(STAMP)
 	$(BIN)/python bench/headless.py
+
+# plant a curated set of bugs one at a time and report which the fast tests catch (about 20 min on 2 cores)
+mutants: $(STAMP)
+	$(BIN)/python bench/mutants.py
 
 bench-hil: $(STAMP)
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(BIN)/python bench/hil.py
