@@ -59,11 +59,19 @@ def test_rate_independence_and_play_width():
     assert on_edge.sum() > 100 and np.all(diff[on_edge] == 0.0)
 
 
-def test_thrust_limits_clamp_but_keep_the_play_memory():
-    act = Actuator(1.0, 1.0, tau_min=-2.0, tau_max=3.0)
+def test_thrust_limit_clamps_after_the_play_and_the_play_remembers_the_limited_thrust():
+    """The limit acts on the play's output, and the play's memory is the limited thrust (no windup; the rate
+    limit and the lag are in tests/test_thruster.py)."""
+    act = Actuator(1.0, 1.0, tau_max=3.0)
     out = drive(act, np.array([10.0, 9.0, 5.0, -10.0]))
-    assert list(out) == [3.0, 3.0, 3.0, -2.0]
-    assert act.state[0] == -9.0  # unclamped play output
+    assert list(out) == [3.0, 3.0, 3.0, -3.0]
+    assert act.snapshot()["play"] == -3.0  # the limited output (an unlimited play would hold -9)
+    # with saturation alone this memory changes no thrust: the output is the plain backlash, clamped
+    # (saturation and the play commute), on any command sequence
+    rng = np.random.default_rng(3)
+    gammas = np.cumsum(rng.normal(0.0, 2.0, 3000))
+    plain = np.clip(drive(Actuator(1.0, 1.0), gammas), -3.0, 3.0)
+    assert np.array_equal(drive(Actuator(1.0, 1.0, tau_max=3.0), gammas), plain)
 
 
 def exact_inverse(tau_d: np.ndarray, varrho: float, B: float) -> np.ndarray:

@@ -71,7 +71,7 @@ def test_actuator_node_applies_the_core_backlash_and_resets_on_stop(context):
         node.on_command(cv.wrench_msg(9.0e6, 2000))  # stale stamp: answered with the last thrust, not applied
         assert node.last_tau == ref.snapshot()["play"] and node.commands == 4
         node.stop_thrust()
-        assert node.last_tau == 0.0 and node.actuator.snapshot() == {"play": 0.0}
+        assert node.last_tau == 0.0 and node.actuator.snapshot() == {"play": 0.0, "tau": 0.0}
         assert isinstance(node.msg, WrenchStamped)
     finally:
         node.destroy_node()

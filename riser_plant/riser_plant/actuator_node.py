@@ -2,7 +2,9 @@
 
 A lifecycle node (hardware-facing parts are): configure creates the publisher/subscriber and the backlash
 (4) with the actuator's own parameters (backlash.varrho, backlash.B: the *true* backlash, unknown to the
-controller); activate arms the command watchdog. For every COMMAND it publishes one THRUST with the same
+controller) followed by the thruster limits (thruster.tau_max, rate_max, time_constant, each 0 = off,
+applied every control.period: riser_core.actuator, the same model as the headless loop); activate arms
+the command watchdog. For every COMMAND it publishes one THRUST with the same
 stamp (contract.py); a re-sent command (same stamp) is answered without being applied twice. If no command
 arrives within hil.watchdog_timeout (wall time) while active, it commands zero thrust, publishes it stamped
 with its clock (simulation time when use_sim_time is set) and warns once until commands resume.
@@ -55,8 +57,7 @@ class BacklashActuatorNode(LifecycleNode):
         self.pub = self.create_lifecycle_publisher(WrenchStamped, c.THRUST, c.QOS_CONTROL)
         self.msg = cv.wrench_msg(0.0, 0)  # reused: publish serialises it
         self.sub = self.create_subscription(WrenchStamped, c.COMMAND, self.on_command, c.QOS_CONTROL)
-        self.get_logger().info(f"configured: backlash varrho = {self.params['backlash.varrho']:g}, "
-                               f"B = {self.params['backlash.B']:g} N, watchdog {self.timeout:g} s")
+        self.get_logger().info(f"configured: {self.actuator.describe()}, watchdog {self.timeout:g} s")
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: State) -> TransitionCallbackReturn:

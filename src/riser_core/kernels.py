@@ -260,7 +260,7 @@ def simulate(pa, ctrl, act, hold, n_ctrl, n_out, n0, n1, trace, field, track):
         if n == next_ctrl:
             y0, y1, y3 = boundary_signals(p, dx)
             gamma = controller_update(ctrl.kind, ctrl.gains, ctrl.state, y0, y1, y3, Tc)
-            hold[0] = actuator_update(act.params, act.state, gamma)
+            hold[0] = actuator_update(act.params, act.state, gamma, Tc)
             hold[1] = gamma
             # with no control the command is identically zero: one sample sets the hold for the whole run
             next_ctrl = next_ctrl + n_ctrl if ctrl.kind != L_NONE else n1

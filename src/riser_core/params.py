@@ -146,11 +146,25 @@ def parse_set(items: list[str]) -> dict[str, Any]:
     return out
 
 
+def config_path(name: str) -> Path:
+    """Path of a parameter file installed with the package (config/NAME, e.g. thruster.yaml)."""
+    return Path(str(resources.files("riser_core") / "config" / name))
+
+
+def resolve_file(f: Union[str, Path]) -> Path:
+    """A parameter file by path; a bare name that is not a file here (e.g. `thruster.yaml`) is the installed
+    parameter file of that name, if there is one (else the path, whose read error names it)."""
+    p = Path(f)
+    if not p.exists() and p.name == str(f) and config_path(p.name).is_file():
+        return config_path(p.name)
+    return p
+
+
 def load_params(files: Sequence[Union[str, Path]] = (), sets: Sequence[str] = (), **overrides: Any) -> Params:
     """Defaults <- each parameter file <- `--set` items <- keyword overrides (dots as '__')."""
     params = default_params()
     for f in files:
-        params = merge(params, read_yaml(f), str(f))
+        params = merge(params, read_yaml(resolve_file(f)), str(f))
     params = merge(params, parse_set(list(sets)), "--set")
     if overrides:
         params = merge(params, {k.replace("__", "."): v for k, v in overrides.items()}, "override")

@@ -46,7 +46,7 @@ def run_reference(scenario: Scenario, duration: float | None = None,
             p_full = np.r_[0.0, u].astype(np.float64)
             y0, y1, y3 = p_full[-1], (p_full[-1] - p_full[-2]) / grid.dx, -(p_full[-3] - 2 * p_full[-2] + p_full[-1]) / grid.dx**3
             gamma = ctrl_update(sc.controller.kind, gains, st, y0, y1, y3, Tc)
-            tau = act_update(act, act_state, gamma)
+            tau = act_update(act, act_state, gamma, Tc)
             times.append(t)
             tips.append(float(u[-1]))
         d = plant.dist.mean + float(np.sum(plant.dist.amplitudes * np.sin(plant.dist.omegas * t + plant.dist.phases)))

@@ -37,8 +37,12 @@
     backlash:           # the actuator's true backlash (4)
       varrho: 1.0       # slope [-] (written rho in (4); not the riser density)
       B: 3.0e+6         # crossing / half play width [N]
+    thruster:           # the thruster after the play (actuator.py): each 0 = off; the paper has none
+      tau_max: 0.0      # |tau| <= tau_max [N]
+      rate_max: 0.0     # |dtau/dt| <= rate_max [N/s]
+      time_constant: 0.0  # first-order propeller lag [s]
     control:
-      controller: adaptive_inverse   # none | adaptive_inverse | adaptive_inverse_sd | he2011 | anti_saturation
+      controller: adaptive_inverse   # none | adaptive_inverse | adaptive_inverse_sd | adaptive_inverse_hil | he2011 | anti_saturation
       period: 0.0       # control sample period [s]; 0 = every FD step; zero-order hold in between
     adaptive_inverse:   # (14)-(23), Section IV gains
       kappa1: 3.0e+8
@@ -65,6 +69,51 @@
     adaptive_inverse_sd:  # sampled-data form for HIL rates (10 Hz - 1 kHz): the adaptive_inverse gains above,
       lambda_max: 1.0     # plus the projection lambda_hat in [0, epsilon] (the paper's lambda <= epsilon)
       tau_max: 1.0e+7     # and |tau_d| <= tau_max [N] (a thruster cannot deliver 1e9 N)
+    adaptive_inverse_hil:  # sampled-data form of (14)-(23) for a real thruster (README "adaptive_inverse_hil";
+      #                      deviations D1-D11 in laws._adaptive_inverse_hil). The thruster limits it knows are
+      #                      thruster.tau_max / rate_max / time_constant (0 = off), the same keys as the actuator.
+      compensate: true    # false: gamma = tau_d / varrho, no inverse (the baseline)
+      kappa1: 4.0e+6      # (15) [N s/m] (paper 3e8: saturates a 2e6 N thruster at 7 mm/s)
+      kappa2: 1.0         # (16) (paper)
+      kappa3: 100.0       # (16) [m/s] (paper 20)
+      varsigma1: 1.0e-5   # (19) leakage [1/s] (1e-3 left 7.5 mm of offset)
+      varsigma2: 0.001    # (20)-(23) leakages [1/s] (paper), exact discretisation exp(-varsigma Tc)
+      varsigma3: 0.001
+      varsigma4: 0.001
+      varsigma5: 0.001
+      varsigma_lambda: 0.0  # (18') leakage [1/s] (paper 1: it would pull B_hat to 0)
+      varrho: 1.0         # the controller's model of the backlash slope
+      beta: 1000.0        # (17) (paper 1.2: alpha then needs 2.5e7 N of travel to switch, more than any thruster has)
+      nu: 3.0             # (18) (paper)
+      B_m: 1.0e+7         # nominal backlash [N] (paper); B_hat = lambda_hat B_m
+      gain_D: 2.0e+5      # (19) [N s/m per s]: with D_hat signed, stiffness gain_D and integral gain_D kappa3 / w
+      gain_T: 1.0         # (20)-(23) (paper)
+      gain_EI: 1.0
+      gain_d_a: 1.0
+      gain_m: 1.0
+      gain_lambda: 1.5e-14  # (18') [1/(N^2 s)]: thrust-error regressor, dimensionally another law than (18)
+      lambda_max: 1.0     # projection sets (D5): lambda_hat in [0, lambda_max] (the paper's lambda <= epsilon),
+      D_max: 1.0e+6       # D_hat in [-D_max, D_max] [N], T_hat in [0, T_max] [N], EI_hat in [0, EI_max] [N m^2],
+      T_max: 6.0e+8       # d_a_hat in [0, d_a_max] [N s/m], m_hat in [0, m_max] [kg]
+      EI_max: 3.0e+7
+      d_a_max: 3.0e+5
+      m_max: 2.0e+7
+      tau_frac: 0.95      # (D3) |tau_d| <= tau_frac thruster.tau_max
+      rate_frac: 0.5      # (D3) |dtau_d/dt| <= rate_frac thruster.rate_max
+      t_filter: 0.15      # (D1) two cascaded low-passes on every signal and difference [s]; 0 = off
+      t_slope: 5.0        # (D8) complementary slope p'(w) below 1/t_slope, p(w)/w above [s]; 0 = raw p'(w)
+      hysteresis: 1.0e+4  # (D4) the inverse changes side after this much travel from the last turning point [N]
+      m_nom: 9.6e+6       # (D9) nominal vessel model for the thrust error of (18') [kg]
+      T_nom: 3.0e+8       # [N]
+      EI_nom: 1.5e+7      # [N m^2]
+      d_a_nom: 1.5e+5     # [N s/m]
+      t_dist: 5.0         # (D9) low-pass of the slow disturbance in the thrust-error residual [s]
+      lambda_hat0: 0.5    # initial estimates. lambda_hat0 = 0.5, the centre of [0, lambda_max]: it minimises the
+      D_hat0: 0.0         # worst initial error over the admissible B (from 0, the paper's value, the first
+      T_hat0: 0.0         # seconds sit in a dead zone 2 B wider than the thrust range: 28-35 s to band; from 1,
+      EI_hat0: 0.0        # B_hat = B_m, 104-130 s in some rows; from 0.5 every goal row is met: README)
+      d_a_hat0: 0.0
+      m_hat0: 0.0
     he2011:             # reconstruction of reference [18], Section IV gains
       k: 3.0e+8
       k1: 1.0

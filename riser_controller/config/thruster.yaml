@@ -1,0 +1,1 @@
+../../src/riser_core/config/thruster.yaml
