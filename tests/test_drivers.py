@@ -47,9 +47,15 @@ def step_by_step(params, duration):
     return np.array(tips), plant, ctrl
 
 
-@pytest.mark.parametrize("controller,period", [("adaptive_inverse_sd", 0.001), ("he2011", 0.01), ("adaptive_inverse", 0.0)])
-def test_sample_by_sample_driver_reproduces_the_fused_loop_bit_for_bit(controller, period):
-    params = params_with(f"control.controller={controller}", f"control.period={period}", "output.period=0.01")
+THRUSTER = ("thruster.tau_max=2e6", "thruster.rate_max=1e6", "thruster.time_constant=1.0")  # every limit on
+
+
+@pytest.mark.parametrize("controller,period,extra", [
+    ("adaptive_inverse_sd", 0.001, ()), ("he2011", 0.01, ()), ("adaptive_inverse", 0.0, ()),
+    ("adaptive_inverse_hil", 0.01, THRUSTER),
+])
+def test_sample_by_sample_driver_reproduces_the_fused_loop_bit_for_bit(controller, period, extra):
+    params = params_with(f"control.controller={controller}", f"control.period={period}", "output.period=0.01", *extra)
     duration = 0.4 if period == 0.0 else 10.0
     fused = run(Scenario(params, duration))
     tips, plant, ctrl = step_by_step(params, duration)

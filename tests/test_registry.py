@@ -35,7 +35,7 @@ def test_every_controller_fills_every_gain_of_its_law_from_the_paper_parameters(
 
 def test_unknown_controller_name_and_unknown_law_id_are_errors():
     with pytest.raises(ConfigError, match="unknown controller 'pid'; allowed: none, adaptive_inverse, "
-                                          "adaptive_inverse_sd, he2011, anti_saturation"):
+                                          "adaptive_inverse_sd, adaptive_inverse_hil, he2011, anti_saturation"):
         Controller("pid", params_with(), 0.001)
     st = np.zeros(len(STATE))
     with pytest.raises(ValueError, match="unknown law id"):

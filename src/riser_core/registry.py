@@ -75,6 +75,63 @@ LAWS: tuple[Law, ...] = (
                Field("xi", "m/s", "anti-windup state of the [60] reconstruction")),
         logs=COMMON_LOGS + ("D_hat", "T_hat", "EI_hat", "m_hat", "xi")),
 )
+# adaptive_inverse_hil (laws._adaptive_inverse_hil): its own state beyond the common fields; a name shared
+# with adaptive_inverse (alpha, lambda_hat and the estimates) is the same slot
+_HIL_STATE = (
+    Field("samples", "1", "samples seen, capped at 2 (the second difference of p(w) needs two)"),
+    Field("y0_prev2", "m", "p(w) two samples back (second difference, D9)"),
+    Field("y1c_a", "1", "complementary slope (D8): first low-pass stage of p'(w) - p(w)/w"),
+    Field("y1c", "1", "complementary slope (D8): second stage"),
+    Field("y1c_prev", "1", "previous complementary slope (its backward difference)"),
+    Field("y1f_a", "1", "filtered slope (D1): first stage"), Field("y1f", "1", "filtered slope (D1)"),
+    Field("y3f_a", "1/m^2", "filtered p'''(w) (D1): first stage"), Field("y3f", "1/m^2", "filtered p'''(w) (D1)"),
+    Field("v0_a", "m/s", "filtered difference of p(w): first stage (second stage in v0)"),
+    Field("v1_a", "1/s", "filtered difference of the slope: first stage (second stage in v1)"),
+    Field("v3_a", "1/(m^2 s)", "filtered difference of p'''(w): first stage (second stage in v3)"),
+    Field("tau_r", "N", "(15) before the command limits (D3)"),
+    Field("u_d", "N", "set-point the inverse works on: tau_d through the lag inverse (D11)"),
+    Field("side", "1", "side of the play the inverse (17) pushes on: +1 / -1 (D4)"),
+    Field("extremum", "N", "u_d at the last turning point (D4)"),
+    Field("alpha", "N", "alpha (17)"), Field("lambda_hat", "1", "lambda_hat (18')"),
+    Field("model_u", "N", "the controller's thruster model (D9): its limited set-point"),
+    Field("model_tau", "N", "the controller's thruster model: its thrust"),
+    Field("model_tau_prev", "N", "the model thrust one sample back"),
+    Field("sens_u", "1", "d model_u / d B_hat"), Field("sens", "1", "d model_tau / d B_hat"),
+    Field("sens_prev", "1", "sens one sample back"),
+    Field("d_est", "N", "slow part of the vessel-equation residual (D9)"),
+    Field("thrust_error", "N", "thrust error e of (18') (D9)"),
+    Field("D_hat", "N", "(19), signed (D2)"), Field("T_hat", "N", "(20)"), Field("EI_hat", "N m^2", "(21)"),
+    Field("d_a_hat", "N s/m", "(22)"), Field("m_hat", "kg", "(23)"),
+)
+LAWS += (
+    Law("adaptive_inverse_hil",
+        gains=(Field("kappa1", "N s/m", "(15)"), Field("kappa2", "m^2", "(16)"), Field("kappa3", "m/s", "(16)"),
+               Field("varsigma1", "1/s", "(19) leakage"), Field("varsigma2", "1/s", "(20)"),
+               Field("varsigma3", "1/s", "(21)"), Field("varsigma4", "1/s", "(22)"), Field("varsigma5", "1/s", "(23)"),
+               Field("varsigma_lambda", "1/s", "(18') leakage"),
+               Field("varrho", "1", "backlash slope of the model (4)"), Field("beta", "1", "(17)"),
+               Field("nu", "1", "(18) adaptation gain 1/nu"), Field("B_m", "N", "nominal backlash (17)"),
+               Field("gain_D", "1", "(19) adaptation gain"), Field("gain_T", "1", "(20)"), Field("gain_EI", "1", "(21)"),
+               Field("gain_d_a", "1", "(22)"), Field("gain_m", "1", "(23)"), Field("gain_lambda", "1/N^2", "(18')"),
+               Field("lambda_max", "1", "lambda_hat in [0, lambda_max]"), Field("D_max", "N", "D_hat in [-D_max, D_max]"),
+               Field("T_max", "N", "T_hat in [0, T_max]"), Field("EI_max", "N m^2", "EI_hat in [0, EI_max]"),
+               Field("d_a_max", "N s/m", "d_a_hat in [0, d_a_max]"), Field("m_max", "kg", "m_hat in [0, m_max]"),
+               Field("tau_max", "N", "the thruster's limit as the controller knows it; 0 = none"),
+               Field("rate_max", "N/s", "the thruster's rate limit; 0 = none"),
+               Field("time_constant", "s", "the thruster's lag; 0 = none"),
+               Field("tau_frac", "1", "|tau_d| <= tau_frac tau_max (D3)"),
+               Field("rate_frac", "1", "|dtau_d/dt| <= rate_frac rate_max (D3)"),
+               Field("t_filter", "s", "filter time constant (D1); 0 = off"),
+               Field("t_slope", "s", "complementary slope crossover (D8); 0 = off"),
+               Field("w", "m", "riser length (D8)"), Field("hysteresis", "N", "turning-point hysteresis (D4)"),
+               Field("compensate", "1", "1: backlash (and lag) inverse; 0: gamma = tau_d / varrho"),
+               Field("m_nom", "kg", "nominal vessel mass (D9)"), Field("T_nom", "N", "nominal tension (D9)"),
+               Field("EI_nom", "N m^2", "nominal bending stiffness (D9)"),
+               Field("d_a_nom", "N s/m", "nominal vessel damping (D9)"),
+               Field("t_dist", "s", "low-pass of the slow disturbance in the residual (D9)")),
+        state=_HIL_STATE,
+        logs=COMMON_LOGS + ("alpha", "lambda_hat", "D_hat")),
+)
 LAW_IDS: dict[str, int] = {law.name: i for i, law in enumerate(LAWS)}
 
 # ---- controllers ----
@@ -114,6 +171,18 @@ def _disturbance_bound(params: Mapping) -> float:
     return VesselDisturbance.from_params(params).bound
 
 
+def _initial_in_set(estimate: str, signed: bool, bound: str) -> tuple[str, Callable[[Mapping], bool]]:
+    """The check that `adaptive_inverse_hil.<estimate>0` lies in its projection set [0 or -bound, bound]."""
+    g = "adaptive_inverse_hil."
+    lo = f"-{g}{bound}" if signed else "0"
+
+    def holds(params: Mapping) -> bool:
+        value, upper = float(params[f"{g}{estimate}0"]), float(params[g + bound])
+        return (-upper if signed else 0.0) <= value <= upper
+
+    return f"{g}{estimate}0 must lie in its projection set [{lo}, {g}{bound}]", holds
+
+
 _AI_GAINS = _group("adaptive_inverse", "kappa1 kappa2 kappa3 varsigma1 varsigma2 varsigma3 varsigma4 varsigma5 "
                                        "varrho beta nu B_m") + (Gain("adapt", "adaptive_inverse.adapt", FLAG),)
 _AI_INITIAL = tuple((f, f"adaptive_inverse.{f}0") for f in ("D_hat", "T_hat", "EI_hat", "d_a_hat", "m_hat",
@@ -130,6 +199,24 @@ CONTROLLERS: tuple[ControllerSpec, ...] = (
         "adaptive_inverse_sd", "adaptive_inverse",
         "the same law with lambda_hat projected onto [0, lambda_max] and tau_d clamped to +-tau_max: stable at 10 Hz - 1 kHz",
         gains=_AI_GAINS + _group("adaptive_inverse_sd", "lambda_max tau_max"), initial=_AI_INITIAL),
+    ControllerSpec(
+        "adaptive_inverse_hil", "adaptive_inverse_hil",
+        "sampled-data form of (14)-(23) for a real thruster (projections, filtered differences, command limits "
+        "with anti-windup, thrust-error law (18')): 10 Hz - 1 kHz, B unknown; compensate=false: no inverse",
+        gains=_group("adaptive_inverse_hil", "kappa1 kappa2 kappa3 varrho beta nu B_m lambda_max D_max T_max EI_max "
+                                             "d_a_max m_max tau_frac rate_frac t_dist")
+        + _group("adaptive_inverse_hil", "varsigma1 varsigma2 varsigma3 varsigma4 varsigma5 varsigma_lambda gain_D "
+                                         "gain_T gain_EI gain_d_a gain_m gain_lambda t_filter t_slope hysteresis "
+                                         "m_nom T_nom EI_nom d_a_nom", NONNEGATIVE)
+        + _group("thruster", "tau_max rate_max time_constant", NONNEGATIVE)
+        + (Gain("compensate", "adaptive_inverse_hil.compensate", FLAG), Gain("w", "riser.w")),
+        initial=tuple((f, f"adaptive_inverse_hil.{f}0") for f in ("D_hat", "T_hat", "EI_hat", "d_a_hat", "m_hat",
+                                                                  "lambda_hat")),
+        require=(("adaptive_inverse_hil.tau_frac and rate_frac must be <= 1 (the command must stay within the thruster)",
+                  lambda p: p["adaptive_inverse_hil.tau_frac"] <= 1.0 and p["adaptive_inverse_hil.rate_frac"] <= 1.0),)
+        + tuple(_initial_in_set(*check) for check in (
+            ("lambda_hat", False, "lambda_max"), ("D_hat", True, "D_max"), ("T_hat", False, "T_max"),
+            ("EI_hat", False, "EI_max"), ("d_a_hat", False, "d_a_max"), ("m_hat", False, "m_max")))),
     ControllerSpec(
         "he2011", "he2011", "reconstruction of reference [18] (He et al. 2011), known-parameter form, no backlash handling",
         gains=_group("he2011", "k k1 k2") + (Gain("m", "riser.m", ANY), Gain("d_a", "riser.d_a", ANY),
