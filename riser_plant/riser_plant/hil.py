@@ -1,12 +1,14 @@
 """`riser-hil`: start plant, backlash actuator and controller as separate ROS 2 processes and run a scenario.
 
-    riser-hil --mode lockstep|realtime --controller NAME --duration S --out DIR [--control-period S]
+    riser-hil --mode lockstep|realtime --duration S --out DIR [--controller NAME] [--control-period S]
               [--params FILE.yaml ...] [--set key=value ...] [--rtf X] [--output-period S] [--no-figures]
               [--record BAG] [--rt-priority N] [--cpu-latency-qos]
 
 (there is no `ros2 launch` on PyPI; `launch/hil.launch.py` starts the same graph on a full ROS 2 install).
-It resolves the parameters exactly as `riser-sim run` does, writes them to DIR/params.yaml (a ROS 2
-parameter file every node loads), starts the three nodes, waits until the graph is connected (the plant
+It resolves the parameters as `riser-sim run` does, on top of thruster.yaml (adaptive_inverse_hil at 10 ms
+with the thruster limits) when neither --controller nor --control-period is given, writes them to
+DIR/params.yaml (a ROS 2 parameter file every node loads), warns in one line if the controller is known to
+diverge at the chosen period, starts the three nodes, waits until the graph is connected (the plant
 starts by itself once the sensors, the thrust and this launcher's monitors are matched), shows progress,
 and at the end (or on Ctrl-C) stops every child it started, by PID, and writes trace.csv, summary.json,
 field.npz and the figures from what it received on the monitoring topics.
@@ -26,7 +28,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from riser_core.cli import EXIT_BAD_INPUT, EXIT_DIVERGED, ErrorParser, add_scenario_args, resolve_params
+from riser_core import registry
+from riser_core.cli import (EXIT_BAD_INPUT, EXIT_DIVERGED, HIL_DEFAULT_PARAMS, ErrorParser, add_scenario_args,
+                            resolve_params)
 from riser_core.errors import RiserError
 from riser_core.params import merge, to_ros_yaml
 from riser_core.simulation import Result, Scenario
@@ -51,7 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run plant, actuator and controller with SCHED_FIFO priority N (1-99; needs CAP_SYS_NICE)")
     p.add_argument("--cpu-latency-qos", action="store_true",
                    help="hold /dev/cpu_dma_latency at 0 during the run (idle CPUs poll: fast wake-ups)")
-    add_scenario_args(p, with_controller=True)
+    add_scenario_args(p, with_controller=True, hil=True)
     return p
 
 
@@ -146,7 +150,7 @@ def ros_env() -> dict:
 
 
 def run_hil(args: argparse.Namespace) -> int:
-    params = resolve_params(args)
+    params = resolve_params(args, HIL_DEFAULT_PARAMS)  # neither --controller nor --control-period: thruster.yaml
     # the plant starts once this launcher (and the recorder, if any) subscribe to its state
     hil = {"hil.mode": args.mode, "hil.duration": float(args.duration),
            "hil.expected_monitors": 2 if args.record else 1}
@@ -155,7 +159,10 @@ def run_hil(args: argparse.Namespace) -> int:
     params = merge(params, hil, "riser-hil")
     if float(params["control.period"]) == 0.0:
         raise RiserError("riser-hil needs --control-period > 0 (the sensor sample period of the graph), e.g. 0.001")
-    Scenario(params, args.duration)  # validates everything (stability, periods, controller) before starting
+    scenario = Scenario(params, args.duration)  # validates everything (stability, periods, controller) first
+    warning = registry.divergence_warning(params, scenario.control_period)
+    if warning:
+        print(f"riser-hil: {warning}", file=sys.stderr, flush=True)
     if args.rt_priority:
         check_fifo(args.rt_priority)
     if args.record is not None and args.record.exists():

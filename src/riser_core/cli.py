@@ -43,10 +43,16 @@ class ErrorParser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
 
 
-def add_scenario_args(p: argparse.ArgumentParser, with_controller: bool) -> None:
+# riser-hil with neither --controller nor --control-period: the HIL scenario (adaptive_inverse_hil at 10 ms)
+HIL_DEFAULT_PARAMS = ("thruster.yaml",)
+
+
+def add_scenario_args(p: argparse.ArgumentParser, with_controller: bool, hil: bool = False) -> None:
     if with_controller:
-        p.add_argument("--controller", help=registry.names_help())
-        p.add_argument("--control-period", type=float, help="control sample period [s] (0 = every FD step)")
+        default = (f" (default with neither this nor --control-period: {' '.join(HIL_DEFAULT_PARAMS)}, i.e. "
+                   "adaptive_inverse_hil at 0.01 s with the thruster limits)") if hil else ""
+        p.add_argument("--controller", help=registry.names_help() + default)
+        p.add_argument("--control-period", type=float, help="control sample period [s] (0 = every FD step)" + default)
     p.add_argument("--duration", type=float, required=True, help="simulated time [s]")
     p.add_argument("--segments", type=int, help="number of FD segments N")
     p.add_argument("--dt", type=float, help="FD time step [s]")
@@ -69,15 +75,19 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def resolve_params(args: argparse.Namespace) -> Params:
-    """Defaults <- --params files <- --set <- the dedicated flags."""
+def resolve_params(args: argparse.Namespace, default_files: Sequence[str] = ()) -> Params:
+    """Defaults <- `default_files` (only when neither --controller nor --control-period is given) <- --params
+    files <- --set <- the dedicated flags."""
+    files = list(args.params)
+    if getattr(args, "controller", None) is None and getattr(args, "control_period", None) is None:
+        files = [*default_files, *files]
     flags = {}
     for attr, key in (("controller", "control.controller"), ("control_period", "control.period"),
                       ("segments", "grid.segments"), ("dt", "grid.dt"), ("output_period", "output.period")):
         value = getattr(args, attr, None)
         if value is not None:
             flags[key] = value
-    return merge(load_params(args.params, args.set), flags, "command line")
+    return merge(load_params(files, args.set), flags, "command line")
 
 
 def _run_one(params: Params, duration: float, out: Path, label: str, figures: bool, quiet: bool = False) -> Result:
@@ -85,6 +95,9 @@ def _run_one(params: Params, duration: float, out: Path, label: str, figures: bo
     from .outputs import write_outputs
 
     scenario = Scenario(params, duration)
+    warning = registry.divergence_warning(params, scenario.control_period)
+    if warning:
+        print(f"riser-sim: {warning}", file=sys.stderr, flush=True)
     result = run(scenario, progress=None if quiet else progress_printer())
     write_outputs(result, out, label)
     if figures:

@@ -159,6 +159,8 @@ class ControllerSpec:
     require: tuple[tuple[str, Callable[[Mapping], bool]], ...] = ()  # (message, predicate) checks across keys
     compare: Mapping[str, Mapping[str, object]] = field(default_factory=dict)  # riser-sim compare runs: label ->
     #                                                                            extra parameter overrides
+    diverges_from: float = 0.0  # > 0: known to diverge at control periods >= this [s] without thruster limits
+    instead: str = ""  # the controller to use there (named in the warning)
 
 
 def _group(prefix: str, keys: str, check: str = POSITIVE) -> tuple[Gain, ...]:
@@ -194,7 +196,9 @@ CONTROLLERS: tuple[ControllerSpec, ...] = (
         "adaptive_inverse", "adaptive_inverse",
         "the paper's adaptive inverse control (14)-(23), exact; needs control at (about) every FD step",
         gains=_AI_GAINS + _group("adaptive_inverse", "lambda_max tau_max", NONNEGATIVE), initial=_AI_INITIAL,
-        compare={"adaptive_inverse": {}}),
+        compare={"adaptive_inverse": {}},
+        # bench/thruster.py: stable at 2e-5, 4e-5, 6e-5 s; diverges within 0.05-2.6 s at 8e-5 s and longer
+        diverges_from=8e-5, instead="adaptive_inverse_hil"),
     ControllerSpec(
         "adaptive_inverse_sd", "adaptive_inverse",
         "the same law with lambda_hat projected onto [0, lambda_max] and tau_d clamped to +-tau_max: stable at 10 Hz - 1 kHz",
@@ -243,6 +247,18 @@ def compare_runs() -> dict[str, dict[str, object]]:
     """`riser-sim compare`: label -> parameter overrides, in registry order."""
     return {label: {"control.controller": spec.name, **extra}
             for spec in CONTROLLERS for label, extra in spec.compare.items()}
+
+
+def divergence_warning(params: Mapping, period: float) -> str:
+    """A one-line warning if the chosen controller is known to diverge at this control period [s] (the sample
+    period of the grid: dt when control.period is 0) with the thruster limits off; '' otherwise."""
+    spec = SPECS.get(str(params["control.controller"]))
+    if spec is None or not spec.diverges_from > 0.0 or float(params["thruster.tau_max"]) > 0.0:
+        return ""
+    if period < spec.diverges_from * (1.0 - 1e-9):
+        return ""
+    return (f"warning: {spec.name} is known to diverge at control periods >= {spec.diverges_from:g} s without "
+            f"thruster limits (here {period:g} s); use {spec.instead} instead (e.g. --params thruster.yaml)")
 
 
 def names_help() -> str:
