@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 RESULTS ?= results
 
-.PHONY: demo test lint mutants venv bench bench-hil bench-bags clean
+.PHONY: demo test lint mutants venv bench bench-hil bench-bags bench-thruster clean
 
 venv: $(STAMP)
 
@@ -57,6 +57,10 @@ bench: $(STAMP)
 # plant a curated set of bugs one at a time and report which the fast tests catch (about 20 min on 2 cores)
 mutants: $(STAMP)
 	$(BIN)/python bench/mutants.py
+
+# issue 8: stability boundary, goal table and every controller under the thruster limits (1-3 min)
+bench-thruster: $(STAMP)
+	nice -n 10 $(BIN)/python bench/thruster.py --out $(RESULTS)/thruster
 
 bench-hil: $(STAMP)
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(BIN)/python bench/hil.py

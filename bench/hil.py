@@ -9,6 +9,9 @@ sensors to receiving its applied thrust at the plant (p50, p99, max) and the sha
 late when its thrust has not arrived by the next sample instant), untuned and, where permitted, tuned
 (riser-hil --rt-priority 20 --cpu-latency-qos: SCHED_FIFO nodes, idle CPUs polling).
 Controller adaptive_inverse_sd (the sampled-data form; the paper-exact law diverges at these rates).
+`--hil-defaults` instead measures riser-hil's defaults (adaptive_inverse_hil at 100 Hz with thruster.yaml):
+realtime untuned against lockstep over the same simulated time, late samples and the control figures (RMS of
+p(w) over the last 20 s, time to the 1 m band, from each run's trace.csv at a 10 ms output period).
 Traffic stays on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST). Prints figures; asserts nothing.
 """
 from __future__ import annotations
@@ -22,11 +25,10 @@ import tempfile
 from pathlib import Path
 
 
-def hil(out: Path, domain: int, *args: str) -> dict:
+def hil(out: Path, domain: int, *args: str, controller: tuple[str, ...] = ("--controller", "adaptive_inverse_sd")) -> dict:
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                ROS_LOG_DIR=str(out / "roslog"))
-    cmd = [sys.executable, "-m", "riser_plant.hil", "--controller", "adaptive_inverse_sd", "--no-figures",
-           "--out", str(out), *args]
+    cmd = [sys.executable, "-m", "riser_plant.hil", *controller, "--no-figures", "--out", str(out), *args]
     res = subprocess.run(cmd, env=env, capture_output=True, text=True)
     if res.returncode != 0:
         raise SystemExit(f"riser-hil failed ({res.returncode}): {res.stderr[-2000:]}")
@@ -40,12 +42,47 @@ def tuned_allowed() -> bool:
     return fifo_permitted(20) and os.access(CPU_LATENCY_FILE, os.W_OK)
 
 
+def control_figures(out: Path) -> tuple[float, float]:
+    """(RMS of p(w) over the last 20 s, time to the 1 m band) from a run's trace.csv."""
+    import numpy as np
+
+    from riser_core.outputs import read_trace
+
+    tr = read_trace(out / "trace.csv")
+    t, tip = tr["t"][:-1], tr["p_tip"][:-1]  # the 10 ms rows (the last row repeats the end)
+    last = t >= t[-1] + 0.01 - 20.0 - 1e-9
+    outside = np.nonzero(np.abs(tip) > 1.0)[0]
+    return float(np.sqrt(np.mean(tip[last] ** 2))), 0.0 if outside.size == 0 else float(t[outside[-1]] + 0.01)
+
+
+def hil_defaults(tmp: Path, seconds: float) -> None:
+    """riser-hil with no --controller and no --control-period: lockstep, then realtime untuned (rtf 1)."""
+    figures = {}
+    for mode, domain in (("lockstep", 212), ("realtime", 213)):
+        out = tmp / f"defaults_{mode}"
+        t = hil(out, domain, "--mode", mode, "--duration", str(seconds), "--output-period", "0.01", controller=())
+        rms, ttb = control_figures(out)
+        figures[mode] = rms, ttb
+        share = 100.0 * t["late_samples"] / max(1.0, t["samples"])
+        print(f"{mode:8s} adaptive_inverse_hil 100 Hz, thruster.yaml, {seconds:g} s: RMS p(w) last 20 s {rms:.4f} m, "
+              f"to band {ttb:.2f} s; late samples {int(t['late_samples'])} of {int(t['samples'])} ({share:.3f} %); "
+              f"latency p50 {1e3 * t['latency_p50']:.3f} ms, p99 {1e3 * t['latency_p99']:.3f} ms, "
+              f"max {1e3 * t['latency_max']:.3f} ms; {seconds / t['wall']:.3f}x real time")
+    (rms_l, ttb_l), (rms_r, ttb_r) = figures["lockstep"], figures["realtime"]
+    print(f"realtime vs lockstep: RMS {100 * (rms_r / rms_l - 1):+.1f} %, time to band {100 * (ttb_r / ttb_l - 1):+.1f} % "
+          "(goal: within 20 %, < 0.1 % late)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--lockstep-seconds", type=float, default=20.0)
     ap.add_argument("--realtime-seconds", type=float, default=60.0)
+    ap.add_argument("--hil-defaults", action="store_true", help="only the riser-hil defaults (issue 8), realtime vs lockstep")
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="bench_hil_"))
+    if args.hil_defaults:
+        hil_defaults(tmp, args.realtime_seconds)
+        return
     print(f"# HIL benchmark, {os.cpu_count()} cores, three node processes + launcher, EventsExecutor")
     tuning = ("--rt-priority", "20", "--cpu-latency-qos")
     tuned = tuned_allowed()

@@ -20,7 +20,7 @@ from helpers import params_with
 from rosutil import REPO, node_cmd, pid_alive, ros_env, start, stop, wait_for
 from riser_core.actuator import Actuator
 from riser_core.outputs import read_trace
-from riser_core.params import merge, to_ros_yaml
+from riser_core.params import load_params, merge, to_ros_yaml
 from riser_core.simulation import Scenario, run
 
 try:  # rclpy is pinned in requirements.lock: an install without it is broken, never a reason to skip
@@ -47,14 +47,21 @@ def ros_ctx(tmp_path, monkeypatch):
     rclpy.shutdown()
 
 
-def test_lockstep_run_reproduces_the_headless_run_to_the_last_bit(tmp_path):
+@pytest.mark.parametrize("args,files,sets", [
+    (("--controller", "adaptive_inverse_sd", "--control-period", "0.001"), (),
+     ("control.controller=adaptive_inverse_sd", "control.period=0.001")),
+    # the HIL scenario: adaptive_inverse_hil at 10 ms with the thruster limits (the installed file, by name)
+    (("--params", "thruster.yaml", "--control-period", "0.01"), ("thruster.yaml",), ()),
+], ids=["adaptive_inverse_sd-1ms", "thruster.yaml-10ms"])
+def test_lockstep_run_reproduces_the_headless_run_to_the_last_bit(tmp_path, args, files, sets):
     env = ros_env(tmp_path)
-    res = riser_hil(tmp_path, env, "--mode", "lockstep", "--controller", "adaptive_inverse_sd", "--control-period",
-                    "0.001", "--duration", "3", "--set", "riser.d_a=2e5", "--out", str(tmp_path / "hil"))
+    res = riser_hil(tmp_path, env, "--mode", "lockstep", *args, "--duration", "3", "--set", "riser.d_a=2e5",
+                    "--out", str(tmp_path / "hil"))
     assert res.returncode == 0, res.stderr + res.stdout
     hil = read_trace(tmp_path / "hil" / "trace.csv")  # written with %.17g: read back bit for bit
-    params = params_with("control.controller=adaptive_inverse_sd", "control.period=0.001", "riser.d_a=2e5")
+    params = load_params(list(files), [*sets, "riser.d_a=2e5"])
     headless = run(Scenario(params, 3.0))
+    assert float(np.max(np.abs(headless.column("tau")))) > 0.0  # the thruster did act
     assert len(hil["t"]) == len(headless.trace) == 61
     assert list(hil) == list(headless.columns)
     # time: riser-hil's t is the row's header stamp, exact ns, over 1e9 (hil.assemble: ns / 1e9); the headless t
@@ -330,8 +337,9 @@ def test_colcon_install_layout(colcon_install):
         assert (colcon_install / pkg / "share" / pkg / "package.xml").exists()
         assert (colcon_install / pkg / "share" / "ament_index" / "resource_index" / "packages" / pkg).exists()
         # the installed parameter file is the single source, byte for byte
-        assert (colcon_install / pkg / "share" / pkg / "config" / "paper.yaml").read_bytes() == \
-            (REPO / "src" / "riser_core" / "config" / "paper.yaml").read_bytes()
+        for name in ("paper.yaml", "thruster.yaml"):
+            assert (colcon_install / pkg / "share" / pkg / "config" / name).read_bytes() == \
+                (REPO / "src" / "riser_core" / "config" / name).read_bytes()
     assert (colcon_install / "riser_msgs_py" / "share" / "ament_index" / "resource_index" / "packages" / "riser_msgs_py").exists()
     assert (colcon_install / "riser_plant" / "share" / "riser_plant" / "launch" / "hil.launch.py").exists()
 
