@@ -150,18 +150,27 @@ def test_realtime_counts_late_samples_instead_of_waiting(tmp_path):
     assert trace["t"][-1] == pytest.approx(4.0)
 
 
-def test_realtime_is_paced_by_the_wall_clock(tmp_path):
+def test_realtime_closes_its_samples_on_time_at_rtf_1(tmp_path):
+    """Pacing, checked by counts and stamps, not by the test's clock. At rtf 1 a 10 ms sample is ten times the
+    loop's round trip (p50 0.7 ms, p99 1.5 ms on the 2-core VM): a plant that wakes at its instants closes almost
+    every sample with its thrust in (0-0.23 % late there). One that runs well ahead of its instants closes
+    samples before their thrust arrives (10x ahead: 84-97 % late), one that wakes a period late closes two at
+    once, the first unanswered (50 % late). A run ahead by less than the round-trip margin (2x) answers in time
+    and is not seen here: only a wall clock sees it (bench/hil.py measures the pacing rate). The test above
+    shows the plant never waits for a thrust."""
     env = ros_env(tmp_path)
     res = riser_hil(tmp_path, env, "--mode", "realtime", "--rtf", "1", "--controller", "he2011", "--control-period",
                     "0.01", "--duration", "3", "--no-figures", "--out", str(tmp_path / "rt"))
     assert res.returncode == 0, res.stderr
     log = (tmp_path / "rt" / "logs" / "plant.log").read_text()
-    assert "run complete: t = 3 s, 300 samples" in log
-    metrics = json.loads((tmp_path / "rt" / "summary.json").read_text())["metrics"]
-    assert metrics["duration"] == pytest.approx(3.0)
-    # a lower bound only (a slow machine can only make it longer): 3 s at rtf 1 cannot finish in under ~3 s
-    rate = float(log.split("ms, ")[-1].split("x real time")[0])
-    assert rate < 1.05
+    assert "run complete: t = 3 s, 300 samples, late " in log
+    late = int(log.split("300 samples, late ")[1].split(",")[0])
+    summary = json.loads((tmp_path / "rt" / "summary.json").read_text())
+    assert summary["hil"]["plant"]["samples"] == 300 and summary["hil"]["plant"]["late_samples"] == late
+    assert late < 100  # a third: a loaded machine needs a 1 s stall to get there, mispacing gets past it
+    trace = read_trace(tmp_path / "rt" / "trace.csv")  # every output period received, stamped in simulation time
+    assert np.array_equal(trace["t"], np.arange(61) * 50_000_000 / 1e9)
+    assert summary["metrics"]["duration"] == 3.0
 
 
 def test_actuator_watchdog_and_lifecycle(tmp_path, ros_ctx):
