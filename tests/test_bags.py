@@ -165,33 +165,67 @@ def test_record_info_and_read_back_every_message(tmp_path):
     assert offered["durability"] == "transient_local"
 
 
-def test_sigkilled_recorder_loses_at_most_the_last_second(tmp_path):
+def commands_on_disk(mcap_file: Path) -> int:
+    """/riser/command messages in the complete chunks of an MCAP file that may still be being written; read with
+    the mcap stream reader directly (not bagio), stopping at the first record that is not complete yet."""
+    from mcap.records import Channel, Message
+    from mcap.stream_reader import StreamReader
+
+    if not mcap_file.exists():
+        return 0
+    topics, count = {}, 0
+    with open(mcap_file, "rb") as fh:
+        try:
+            for record in StreamReader(fh, validate_crcs=True).records:
+                if isinstance(record, Channel):
+                    topics[record.id] = record.topic
+                elif isinstance(record, Message) and topics.get(record.channel_id) == "/riser/command":
+                    count += 1
+        except Exception:  # the chunk being written: everything before it was whole
+            pass
+    return count
+
+
+def test_sigkilled_recorder_loses_only_what_came_after_its_last_flush(tmp_path):
+    """Counts, not the test's clock. The recorder closes a chunk on its own flush timer (0.5 s); the test sees a
+    flush as the messages on disk growing. After 1000 and after 2000 messages it waits until all of them are on
+    disk; then it sends 1500 more, 1 ms apart (three flush periods), looking at the disk every 50, and SIGKILLs
+    the recorder after the last without waiting."""
     from riser_plant.recording import start_recorder
 
     env = ros_env(163, tmp_path)
     bag_path = tmp_path / "bag"
     rec = start_recorder(bag_path, tmp_path, env, topics=["/riser/command", "/riser/plant/state"])
-    killed_at = {}
-
-    def kill_after_2500_messages(k: int) -> bool:
-        # counted from the first message sent (matching may take seconds): >= 2.5 s of recording, 1 ms apart
-        if k >= 2500:
-            rec.proc.kill()
-            killed_at["ns"] = time.time_ns()
-            return True
-        return False
+    mcap_file = bag_path / "bag_0.mcap"
+    on_disk = {"latest": 0}
 
     try:
         with ros_node(163, tmp_path) as (node, spin):
-            sent = publish_commands(node, spin, 100000, 0.001, stop_at=kill_after_2500_messages)
+            def checkpoint(k: int) -> bool:
+                sent_so_far = k + 1
+                if sent_so_far in (1000, 2000):  # the recorder's next flush puts all of them on disk
+                    assert spin(30, lambda: commands_on_disk(mcap_file) >= sent_so_far), \
+                        f"the first {sent_so_far} messages are not flushed: {commands_on_disk(mcap_file)} on disk"
+                elif sent_so_far > 2000 and sent_so_far % 50 == 0:
+                    on_disk["latest"] = commands_on_disk(mcap_file)
+                if sent_so_far == 3500:
+                    rec.proc.kill()  # SIGKILL, only the recorder this test started
+                    return True
+                return False
+
+            sent = publish_commands(node, spin, 100000, 0.001, stop_at=checkpoint)
     finally:
         rec.stop()
-    assert "ns" in killed_at
+    assert len(sent) == 3500
+    # the recorder kept flushing by itself while the last 1500 messages came (three of its flush periods)
+    assert on_disk["latest"] > 2000, on_disk["latest"]
     broken = bagio.open_bag(bag_path)
     assert not broken.complete and broken.problem
     got = commands(broken)
     assert got == sent[:len(got)]  # a prefix of what was sent, nothing garbled
-    assert got[-1][0] >= killed_at["ns"] - 1_000_000_000  # at most the last second is missing
+    # and nothing that was on disk when the test last looked (at most 50 messages before the kill) is lost:
+    # what is lost is at most what came after the recorder's last flush
+    assert len(got) >= on_disk["latest"], (len(got), on_disk["latest"])
     info = riser_bag("info", str(bag_path))
     assert info.returncode == 0 and "INCOMPLETE" in info.stdout
     fixed = riser_bag("recover", str(bag_path))
