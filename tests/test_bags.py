@@ -168,6 +168,9 @@ def test_record_info_and_read_back_every_message(tmp_path):
 def commands_on_disk(mcap_file: Path) -> int:
     """/riser/command messages in the complete chunks of an MCAP file that may still be being written; read with
     the mcap stream reader directly (not bagio), stopping at the first record that is not complete yet."""
+    import struct
+
+    from mcap.exceptions import McapError
     from mcap.records import Channel, Message
     from mcap.stream_reader import StreamReader
 
@@ -181,8 +184,8 @@ def commands_on_disk(mcap_file: Path) -> int:
                     topics[record.id] = record.topic
                 elif isinstance(record, Message) and topics.get(record.channel_id) == "/riser/command":
                     count += 1
-        except Exception:  # the chunk being written: everything before it was whole
-            pass
+        except (McapError, ValueError, struct.error):  # the chunk being written: everything before it was whole
+            return count
     return count
 
 

@@ -253,7 +253,7 @@ def test_actuator_watchdog_and_lifecycle(tmp_path, ros_ctx):
         assert wait_for(lambda: sum(map(is_zero, thrust[end:])) >= 2, 20 * timeout + 10, spin)
         zeros = [t for t in thrust[end:] if is_zero(t)]
         assert thrust[end + 1:] == zeros and all(v == 0.0 for _, v in zeros)
-        assert all(b[0] - a[0] >= timeout_ns for a, b in zip(zeros, zeros[1:])), zeros
+        assert np.all(np.diff([ns for ns, _ in zeros]) >= timeout_ns), zeros
         # commands resume: the play restarted from zero (5e6 from 7e6 would hold 7e6)
         ms += 1
         model.state[0] = 0.0
