@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-COPY = ("src", "riser_msgs_py", "riser_plant", "riser_controller", "tests", "pyproject.toml")
+COPY = ("src", "riser_msgs_py", "riser_plant", "riser_controller", "tests", "bags", "pyproject.toml", "README.md")
 FAST_TESTS = ("tests/test_laws.py", "tests/test_backlash.py", "tests/test_controllers.py", "tests/test_drivers.py",
               "tests/test_fd_validation.py", "tests/test_energy.py", "tests/test_loads.py", "tests/test_convert.py",
               "tests/test_metrics.py", "tests/test_registry.py")
