@@ -168,7 +168,7 @@ def test_record_info_and_read_back_every_message(tmp_path):
 
 def commands_on_disk(mcap_file: Path) -> int:
     """/riser/command messages in the complete chunks of an MCAP file that may still be being written; read with
-    the mcap stream reader directly (not bagio), stopping at the first record that is not complete yet."""
+    the mcap stream reader directly (not riser_plant.rosbag2), stopping at the first record that is not complete yet."""
     import struct
 
     from mcap.exceptions import McapError
