@@ -1,15 +1,16 @@
 """A plain numpy per-step loop of the same scheme, written from the matrix form M p'' + C p' + K p = F.
 
 It shares no code with the compiled stencil: K comes from the discrete energy (fd.stiffness_matrix), the
-disturbance from numpy's sin, the controllers from the pure-Python bodies of the same laws. It exists to
-validate the compiled kernels and as the baseline of bench/headless.py.
+disturbance from numpy's sin, the boundary signals from their definition, the controllers and the backlash
+from reference_laws (a pure-Python transcription of the paper's laws that shares no code with kernels.py).
+It exists to validate the compiled kernels and as the baseline of bench/headless.py.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from . import kernels as k
 from .fd import lumped_damping, lumped_mass, stiffness_matrix
+from .reference_laws import ReferenceBacklash, ReferenceController
 from .simulation import Scenario
 
 
@@ -31,12 +32,9 @@ def run_reference(scenario: Scenario, duration: float | None = None,
     K, M, C, g = (np.asarray(a, dtype) for a in (K, M, C, g))
     du = plant.P[0, 1:].astype(dtype)  # p^n - p^{n-1}; dt v0 at n = 0
     u = plant.P[1, 1:].astype(dtype)
-    n_total = sc.n_total if duration is None else int(round(duration / dt))
-    ctrl_update = k.controller_update.py_func
-    act_update = k.actuator_update.py_func
-    gains, st = sc.controller.gains.copy(), sc.controller.state.copy()
-    act, act_state = sc.actuator.params.copy(), sc.actuator.state.copy()
-    Tc = sc.control_period
+    n_total = sc.n_total if duration is None else round(duration / dt)
+    controller = ReferenceController(sc.params["control.controller"], sc.params, sc.control_period)
+    actuator = ReferenceBacklash.from_params(sc.params)
     tau = 0.0
     times, tips = [], []
     for n in range(n_total):
@@ -44,8 +42,8 @@ def run_reference(scenario: Scenario, duration: float | None = None,
         if n % sc.n_ctrl == 0:
             p_full = np.r_[0.0, u].astype(np.float64)
             y0, y1, y3 = p_full[-1], (p_full[-1] - p_full[-2]) / grid.dx, -(p_full[-3] - 2 * p_full[-2] + p_full[-1]) / grid.dx**3
-            gamma = ctrl_update(sc.controller.kind, gains, st, y0, y1, y3, Tc)
-            tau = act_update(act, act_state, gamma)
+            gamma = controller.update(y0, y1, y3)
+            tau = actuator.update(gamma)
             times.append(t)
             tips.append(float(u[-1]))
         d = plant.dist.mean + float(np.sum(plant.dist.amplitudes * np.sin(plant.dist.omegas * t + plant.dist.phases)))
