@@ -337,4 +337,5 @@ def test_transcription_shares_no_code_with_the_kernels():
         imported |= {f"{node.module}" for node in ast.walk(tree) if isinstance(node, ast.ImportFrom) and node.module}
         imported |= {alias.name for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)
                      for alias in node.names}
-        assert not imported & {"kernels", "controllers", "actuator", "numba"}, (module, imported)
+        assert not imported & {"kernels", "laws", "controllers", "actuator", "registry", "layouts", "numba"}, (
+            module, imported)
