@@ -157,11 +157,13 @@ def test_energy_balance_with_the_current_load_and_a_sinusoidal_disturbance():
     d = VesselDisturbance(1.0e5, np.array([8.0e5, 3.0e5]), np.array([0.7, 2.3]))
     b = forced_balance(steps=12000, dt=1e-3, d=d, tau=-2.0e5)
     e0 = b["e_minus"][0]
-    tol = 1e-9 * e0
+    # round-off of one step's energy terms is ~N eps E (measured 3e-14 E0 here): 1e-11 E0 per step leaves a
+    # margin of ~300; over 12000 steps the sums drift by ~1e-12 E0 (tolerance 1e-9 E0)
+    tol = 1e-11 * e0
     work = b["w_tau"] + b["w_d"] + b["w_f"] - b["loss"]
     assert np.allclose(b["e_plus"] - b["e_minus"], work, rtol=0, atol=tol)  # every step
     assert b["e_plus"][-1] - e0 == pytest.approx(work.sum(), abs=100 * tol)  # and summed
     # the balance is sharp: the work of d and of f, each, is far above the tolerance, and d(t) does work of
     # both signs (its sinusoid reverses the vessel's motion within the run)
-    assert abs(b["w_d"].sum()) > 1e4 * tol and abs(b["w_f"].sum()) > 1e4 * tol
+    assert abs(b["w_d"].sum()) > 1e6 * tol and abs(b["w_f"].sum()) > 1e6 * tol
     assert b["w_d"].min() < 0 < b["w_d"].max()
