@@ -129,6 +129,7 @@ def run_tests(root: Path) -> tuple[bool, str, float]:
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(str(root / p) for p in ("src", "riser_msgs_py", "riser_plant",
                                                                                 "riser_controller")))
     env.pop("NUMBA_CACHE_DIR", None)
+    env["RISER_PLANTED_BUGS"] = "1"  # hypothesis tests report the first failing example without shrinking it
     tests = [t for t in FAST_TESTS if (root / t).exists()]
     t0 = time.monotonic()
     res = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-k", SLOW, *tests],
