@@ -4,6 +4,7 @@ Every test runs real processes on its own ROS domain (160..169). The recorded ri
 adaptive_inverse_sd at 1 kHz) is shared by the tests of this module."""
 from __future__ import annotations
 
+import json
 import math
 import subprocess
 import time
@@ -299,6 +300,13 @@ def test_export_writes_csvs_and_the_figures(hil_run, tmp_path):
     cmd = np.genfromtxt(tmp_path / "exp" / "riser_command.csv", delimiter=",", names=True)
     assert len(cmd) == bag.topics["/riser/command"].count
     assert list(cmd.dtype.names[:3]) == ["stamp", "log_time", "wrenchforcex"]
+    # the recorded run comes out as riser-hil's own outputs: one assembler, the same numbers to the last bit
+    exported = read_trace(tmp_path / "exp" / "trace.csv")
+    assert list(exported) == list(trace) and all(np.array_equal(exported[c], trace[c]) for c in trace)
+    assert np.array_equal(np.load(tmp_path / "exp" / "field.npz")["p"], np.load(out / "field.npz")["p"])
+    summary = json.loads((tmp_path / "exp" / "summary.json").read_text())
+    assert summary["metrics"] == json.loads((out / "summary.json").read_text())["metrics"]
+    assert summary["params"]["control.controller"] == "adaptive_inverse_sd"  # the bag's own parameter file
 
 
 def test_reference_bag(tmp_path):
