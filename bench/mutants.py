@@ -103,7 +103,7 @@ MUTANTS = (
     Mutant("disturbance_cosine", "loads", K, "table[i] += a * s", "table[i] += a * c",
            "d(t) tabulated with cos instead of sin"),
     Mutant("rms_abs", "metrics", K, "rms_sum += p[N] * p[N] * dt", "rms_sum += abs(p[N]) * dt",
-           "RMS accumulates |p| instead of p^2"),
+           "RMS accumulates abs(p) instead of p^2"),
     Mutant("band_twice", "metrics", K, "if tip > band:", "if tip > 2.0 * band:", "settle time uses twice the band"),
     # ---- messages ----
     Mutant("shear_force_unit", "message", CV, "msg.vector.y = float(EI * shear3)", "msg.vector.y = float(shear3)",
