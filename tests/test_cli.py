@@ -112,3 +112,16 @@ def test_compare_writes_table_and_figure(tmp_path: Path):
     assert data["runs"]["none"]["metrics"]["max_abs_tau"] == 0.0
     assert (tmp_path / "comparison.png").stat().st_size > 10000
     assert (tmp_path / "adaptive_inverse" / "trace.csv").exists()
+
+
+@pytest.mark.parametrize("command", ["run", "compare"])
+def test_an_unusable_out_fails_before_any_computation(tmp_path: Path, command):
+    """A 1e6 s run would take hours: the error must come before the first step (and nothing is written)."""
+    a_file = tmp_path / "taken"
+    a_file.write_text("keep me\n")
+    for out, needle in ((a_file, "is a file"), (Path("/proc/riser-out"), "cannot write there")):
+        proc = riser_sim(command, "--duration", "1e6", "--no-figures", "--out", str(out))
+        assert proc.returncode == 2, proc.stderr
+        assert needle in proc.stderr and "Traceback" not in proc.stderr
+        assert len(proc.stderr.strip().splitlines()) == 1 and "simulated" not in proc.stderr
+    assert a_file.read_text() == "keep me\n"

@@ -160,8 +160,9 @@ def run_hil(args: argparse.Namespace) -> int:
         check_fifo(args.rt_priority)
     if args.record is not None and args.record.exists():
         raise RiserError(f"--record {args.record}: exists already; a bag is never overwritten: choose a new path")
-    out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
+    from riser_core.outputs import prepare_output_dir
+
+    out: Path = prepare_output_dir(args.out)
     (out / "logs").mkdir(exist_ok=True)
     param_file = out / "params.yaml"
     param_file.write_text(to_ros_yaml(params))

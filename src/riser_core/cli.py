@@ -98,7 +98,10 @@ def _divergence_message(result: Result, label: str) -> str:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from .outputs import prepare_output_dir
+
     params = resolve_params(args)
+    prepare_output_dir(args.out)
     label = str(params["control.controller"])
     result = _run_one(params, args.duration, args.out, label, not args.no_figures)
     m = result.metrics
@@ -130,10 +133,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from .figures import comparison_figure
     from .outputs import summary_dict
 
+    from .outputs import prepare_output_dir
+
     base = resolve_params(args)
     results: dict[str, Result] = {}
     diverged = []
-    args.out.mkdir(parents=True, exist_ok=True)
+    prepare_output_dir(args.out)
     for label, overrides in COMPARE_RUNS.items():
         print(f"[{len(results) + 1}/{len(COMPARE_RUNS)}] {label}", file=sys.stderr, flush=True)
         slug = label.replace(" ", "_").replace("(", "").replace(")", "")

@@ -41,6 +41,25 @@ def summary_dict(result: Result, label: str | None = None, extra: dict | None = 
     })
 
 
+def prepare_output_dir(out: Path, flag: str = "--out") -> Path:
+    """Create `out` and prove it writable before any computation, so a bad path costs nothing.
+
+    Raises ConfigError (one line: the path, what is wrong, what is needed) if it is a file, cannot be created
+    or cannot be written."""
+    from .errors import ConfigError
+
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"{flag} {out}: is a file; give a directory (it is created if missing)")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".riser-write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise ConfigError(f"{flag} {out}: cannot write there ({exc.strerror or exc}); give a writable directory") from None
+    return out
+
+
 def write_outputs(result: Result, out: Path, label: str | None = None, extra: dict | None = None) -> dict[str, Path]:
     """Write trace.csv, summary.json and field.npz into `out` (created); returns their paths."""
     out.mkdir(parents=True, exist_ok=True)
