@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-COPY = ("src", "riser_msgs_py", "riser_plant", "riser_controller", "tests", "pyproject.toml")
+COPY = ("src", "riser_msgs_py", "riser_plant", "riser_controller", "tests", "bags", "pyproject.toml", "README.md")
 FAST_TESTS = ("tests/test_laws.py", "tests/test_backlash.py", "tests/test_controllers.py", "tests/test_drivers.py",
               "tests/test_fd_validation.py", "tests/test_energy.py", "tests/test_loads.py", "tests/test_convert.py",
               "tests/test_metrics.py", "tests/test_registry.py")
@@ -103,7 +103,7 @@ MUTANTS = (
     Mutant("disturbance_cosine", "loads", K, "table[i] += a * s", "table[i] += a * c",
            "d(t) tabulated with cos instead of sin"),
     Mutant("rms_abs", "metrics", K, "rms_sum += p[N] * p[N] * dt", "rms_sum += abs(p[N]) * dt",
-           "RMS accumulates |p| instead of p^2"),
+           "RMS accumulates abs(p) instead of p^2"),
     Mutant("band_twice", "metrics", K, "if tip > band:", "if tip > 2.0 * band:", "settle time uses twice the band"),
     # ---- messages ----
     Mutant("shear_force_unit", "message", CV, "msg.vector.y = float(EI * shear3)", "msg.vector.y = float(shear3)",
@@ -129,6 +129,7 @@ def run_tests(root: Path) -> tuple[bool, str, float]:
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(str(root / p) for p in ("src", "riser_msgs_py", "riser_plant",
                                                                                 "riser_controller")))
     env.pop("NUMBA_CACHE_DIR", None)
+    env["RISER_PLANTED_BUGS"] = "1"  # hypothesis tests report the first failing example without shrinking it
     tests = [t for t in FAST_TESTS if (root / t).exists()]
     t0 = time.monotonic()
     res = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-k", SLOW, *tests],

@@ -123,3 +123,15 @@ def test_adaptive_inverse_with_the_true_lambda_converges_to_the_exact_inverse():
     act = Actuator(varrho, lam * B_m)
     tau = drive(act, gammas)
     assert np.max(np.abs(tau - tau_d)[late & away]) < 1e-3 * 2e8
+
+
+def test_reset_is_a_stopped_thruster_whose_play_starts_again_from_zero():
+    """What the actuator node's watchdog does (Actuator.reset): afterwards the thruster answers like a new one."""
+    used, fresh = Actuator(1.0, 3.0e6), Actuator(1.0, 3.0e6)
+    for gamma in (8.0e6, 5.0e6):
+        used.update(gamma)
+    assert used.snapshot()["play"] == 5.0e6  # inside the play: held at the last edge value
+    used.reset()
+    assert used.snapshot() == {"play": 0.0, "tau": 0.0}
+    for gamma in (1.0e6, -3.5e6, 2.0e6):
+        assert used.update(gamma) == fresh.update(gamma)
