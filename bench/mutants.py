@@ -29,7 +29,8 @@ REPO = Path(__file__).resolve().parents[1]
 COPY = ("src", "riser_msgs_py", "riser_plant", "riser_controller", "tests", "bags", "pyproject.toml", "README.md")
 FAST_TESTS = ("tests/test_laws.py", "tests/test_backlash.py", "tests/test_controllers.py", "tests/test_drivers.py",
               "tests/test_fd_validation.py", "tests/test_energy.py", "tests/test_loads.py", "tests/test_convert.py",
-              "tests/test_metrics.py", "tests/test_registry.py")
+              "tests/test_metrics.py", "tests/test_thruster.py", "tests/test_hil_controller.py",
+              "tests/test_registry.py")
 SLOW = "not boundscheck and not recompiles"  # the two subprocess-compiling registry tests
 
 
@@ -75,13 +76,27 @@ MUTANTS = (
            "anti_saturation: the lower command limit dropped"),
     Mutant("anti_sat_windup_sign", "laws", L, "+ g[A_K4] * dtau / g[A_K5])", "- g[A_K4] * dtau / g[A_K5])",
            "anti_saturation: anti-windup sign flipped"),
+    Mutant("hil_side_flipped", "laws", L, "            side, ext = -1.0, u_d\n", "            side, ext = 1.0, u_d\n",
+           "adaptive_inverse_hil: the inverse never switches to the lower side of the play"),
+    Mutant("hil_alpha_euler", "laws", L, "* math.exp(-abs(u_d - u_prev) / A)  # (17)", "* (1.0 - abs(u_d - u_prev) / A)  # (17)",
+           "adaptive_inverse_hil: (17) by explicit Euler over the travel instead of exactly"),
+    Mutant("hil_beta_dropped_14", "laws", L, "gamma = u_d / g[I_VARRHO] + st[S_LAMBDA] * g[I_BETA] * alpha  # (14)",
+           "gamma = u_d / g[I_VARRHO] + st[S_LAMBDA] * alpha  # (14)", "adaptive_inverse_hil: (14) without beta"),
+    Mutant("hil_T_hat_unprojected", "laws", L, "0.0, g[I_TMAX])  # (20)", "-1e30, 1e30)  # (20)",
+           "adaptive_inverse_hil: T_hat no longer projected onto [0, T_max]"),
     # ---- actuator ----
     Mutant("backlash_lower_edge", "actuator", A, "lower = varrho * (gamma - B)", "lower = varrho * (gamma + B)",
            "backlash (4): lower edge on the wrong side (no play)"),
     Mutant("backlash_memory", "actuator", A, "act_state[X_PLAY] = tau  #", "act_state[X_PLAY] = gamma  #",
            "backlash: the play remembers the command instead of its output"),
-    Mutant("thrust_limit_lower", "actuator", A, "        if tau < act[U_TMIN]:\n            tau = act[U_TMIN]",
-           "        if tau < act[U_TMIN]:\n            tau = act[U_TMAX]", "thrust limit: the lower clamp sets the upper value"),
+    Mutant("thrust_limit_lower", "actuator", A, "        if tau < -tmax:\n            tau = -tmax",
+           "        if tau < -tmax:\n            tau = tmax", "thrust limit: the lower clamp sets the upper value"),
+    Mutant("rate_limit_step", "actuator", A, "step = act[U_RMAX] * Tc", "step = 1.5 * act[U_RMAX] * Tc",
+           "rate limit lets 1.5 x rate_max through"),
+    Mutant("thruster_windup", "actuator", A, "act_state[X_PLAY] = tau  # no windup", "act_state[X_PLAY] = backlash(prev, gamma, "
+           "act[U_VARRHO], act[U_B])  # no windup", "the play remembers the unlimited thrust (windup)"),
+    Mutant("lag_euler", "actuator", A, "a = math.exp(-Tc / act[U_TLAG])", "a = 1.0 - Tc / act[U_TLAG]",
+           "first-order lag discretised by Euler instead of exactly"),
     Mutant("reset_keeps_play", "actuator", A, "        self.state[:] = 0.0", "        pass",
            "Actuator.reset() leaves the play where it was"),
     # ---- FD stencil and plant ----
