@@ -428,6 +428,10 @@ def test_launch_file_run_against_launch_stand_ins_declares_the_riser_hil_graph(c
         assert kw["prefix"].args == ("node_prefix",)  # e.g. node_prefix:="chrt -f 20", as riser-hil --rt-priority
     declared = {a.args[0]: a.kwargs.get("default_value") for a in items if "executable" not in a.kwargs}
     assert declared["node_prefix"] == ""  # untuned unless asked for
+    # the HIL scenario by default, as riser-hil: thruster.yaml after paper.yaml, adaptive_inverse_hil at 10 ms
+    assert declared["params_file"] == "/share/riser_plant/config/thruster.yaml"
+    assert (declared["controller"], declared["control_period"]) == ("adaptive_inverse_hil", "0.01")
+    assert (colcon_install / "riser_plant" / "share" / "riser_plant" / "config" / "thruster.yaml").exists()
     assert (colcon_install / "riser_plant" / "share" / "riser_plant" / "config" / "paper.yaml").exists()
 
 

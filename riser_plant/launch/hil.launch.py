@@ -1,11 +1,12 @@
 """Bring up the vessel-riser HIL graph on a full ROS 2 Jazzy install: plant, backlash_actuator, controller.
 
-    ros2 launch riser_plant hil.launch.py [mode:=lockstep|realtime] [controller:=adaptive_inverse_sd]
-        [control_period:=0.001] [duration:=0.0] [params_file:=/path/to/extra.yaml]
+    ros2 launch riser_plant hil.launch.py [mode:=lockstep|realtime] [controller:=adaptive_inverse_hil]
+        [control_period:=0.01] [duration:=0.0] [params_file:=/path/to/extra.yaml]
         [node_prefix:="chrt -f 20"]
 
 The same graph `riser-hil` starts: every node loads the installed paper defaults (share/riser_plant/config/
-paper.yaml, the one source of parameters) and then `params_file` if given; the launch arguments override
+paper.yaml, the one source of parameters) and then `params_file` (default: the installed thruster.yaml, the
+HIL scenario riser-hil uses by default: thruster limits, adaptive_inverse_hil at 10 ms); the launch arguments override
 hil.mode, control.controller, control.period and hil.duration. The actuator follows /clock (use_sim_time).
 `node_prefix` goes in front of each node's command: `chrt -f 20` runs the three nodes with SCHED_FIFO
 priority 20, as `riser-hil --rt-priority 20` does (see README, real-time tuning).
@@ -28,18 +29,20 @@ GRAPH = (
 )
 ARGUMENTS = (  # launch argument -> (parameter, default)
     ("mode", "hil.mode", "lockstep"),
-    ("controller", "control.controller", "adaptive_inverse_sd"),
-    ("control_period", "control.period", "0.001"),
+    ("controller", "control.controller", "adaptive_inverse_hil"),
+    ("control_period", "control.period", "0.01"),
     ("duration", "hil.duration", "0.0"),
 )
 
 
 def generate_launch_description():
-    paper = os.path.join(get_package_share_directory("riser_plant"), "config", "paper.yaml")
+    config = os.path.join(get_package_share_directory("riser_plant"), "config")
+    paper, thruster = os.path.join(config, "paper.yaml"), os.path.join(config, "thruster.yaml")
     args = [DeclareLaunchArgument(name, default_value=default, description=f"sets {param}")
             for name, param, default in ARGUMENTS]
-    args.append(DeclareLaunchArgument("params_file", default_value=paper,
-                                      description="an extra ROS 2 parameter file loaded after paper.yaml"))
+    args.append(DeclareLaunchArgument("params_file", default_value=thruster,
+                                      description="an extra ROS 2 parameter file loaded after paper.yaml "
+                                                  "(default: thruster.yaml, the HIL scenario)"))
     args.append(DeclareLaunchArgument("node_prefix", default_value="",
                                       description="command prefix of every node, e.g. 'chrt -f 20' (SCHED_FIFO)"))
     overrides = {param: LaunchConfiguration(name) for name, param, _ in ARGUMENTS}
