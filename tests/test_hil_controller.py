@@ -112,3 +112,27 @@ def test_without_compensation_the_play_wider_than_the_thrust_range_passes_nothin
     assert not r.metrics.settle_time < 60.0  # never within the band (nan)
     assert r.metrics.rms_p_tip > 5 * hil_runs[True].metrics.rms_p_tip
     assert params_with()["thruster.tau_max"] == 0.0  # the paper scenario keeps the thruster limits off
+
+
+def test_the_inverse_state_follows_17_solved_exactly_over_each_samples_travel():
+    """(17) over one sample, for a constant side s of the play: d alpha / d|u| = s - alpha / A, A = B_m / beta,
+    solved exactly over the travel |u_k - u_k-1|: alpha_k = s A + (alpha_k-1 - s A) exp(-|u_k - u_k-1| / A).
+    Checked from the controller's own state before and after every sample of a closed loop whose travel per
+    sample is of the order of A (where explicit Euler would be far off)."""
+    params = load_params(["thruster.yaml"])
+    A = float(params[G + "B_m"]) / float(params[G + "beta"])
+    sc = Scenario(params, 1.0)
+    plant, ctrl, act = sc.plant, sc.controller, sc.actuator
+    travels = []
+    for _ in range(300):
+        before = ctrl.state.copy()
+        y = plant.boundary()
+        tau = act.update(ctrl.update(*y))
+        plant.advance(tau, sc.n_ctrl)
+        if before[STATE["init"]] == 0.0:
+            continue
+        s, du = ctrl.state[STATE["side"]], abs(ctrl.state[STATE["u_d"]] - before[STATE["u_d"]])
+        expected = s * A + (before[STATE["alpha"]] - s * A) * np.exp(-du / A)
+        assert ctrl.state[STATE["alpha"]] == pytest.approx(expected, rel=1e-12, abs=1e-9 * A)
+        travels.append(du / A)
+    assert max(travels) > 0.3  # the travel reaches a good part of A: Euler's 1 - x would differ from exp(-x)
