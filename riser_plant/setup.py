@@ -29,6 +29,7 @@ setup(
             "riser-plant = riser_plant.plant_node:main",
             "riser-actuator = riser_plant.actuator_node:main",
             "riser-hil = riser_plant.hil:main",
+            "riser-twin = riser_plant.twin:main",
             "recorder = riser_plant.recorder_node:main",
             "player = riser_plant.player_node:main",
             "riser-bag = riser_plant.bag_cli:main",

@@ -17,11 +17,11 @@ import numpy as np
 import pytest
 
 from helpers import params_with
+from hil_checks import LOCKSTEP_EQUALITY_ARGS, assert_reproduces_headless
 from rosutil import REPO, node_cmd, pid_alive, ros_env, start, stop, wait_for
 from riser_core.actuator import Actuator
 from riser_core.outputs import read_trace
 from riser_core.params import merge, to_ros_yaml
-from riser_core.simulation import Scenario, run
 
 try:  # rclpy is pinned in requirements.lock: an install without it is broken, never a reason to skip
     import rclpy
@@ -49,31 +49,9 @@ def ros_ctx(tmp_path, monkeypatch):
 
 def test_lockstep_run_reproduces_the_headless_run_to_the_last_bit(tmp_path):
     env = ros_env(tmp_path)
-    res = riser_hil(tmp_path, env, "--mode", "lockstep", "--controller", "adaptive_inverse_sd", "--control-period",
-                    "0.001", "--duration", "3", "--set", "riser.d_a=2e5", "--out", str(tmp_path / "hil"))
+    res = riser_hil(tmp_path, env, *LOCKSTEP_EQUALITY_ARGS, "--out", str(tmp_path / "hil"))
     assert res.returncode == 0, res.stderr + res.stdout
-    hil = read_trace(tmp_path / "hil" / "trace.csv")  # written with %.17g: read back bit for bit
-    params = params_with("control.controller=adaptive_inverse_sd", "control.period=0.001", "riser.d_a=2e5")
-    headless = run(Scenario(params, 3.0))
-    assert len(hil["t"]) == len(headless.trace) == 61
-    assert list(hil) == list(headless.columns)
-    # time: riser-hil's t is the row's header stamp, exact ns, over 1e9 (hil.assemble: ns / 1e9); the headless t
-    # is n dt. Both must name the same ns stamp, one row per 0.05 s output period
-    stamps = np.arange(61, dtype=np.int64) * 50_000_000
-    assert np.array_equal(hil["t"], stamps / 1e9)
-    assert np.array_equal(np.rint(headless.column("t") * 1e9).astype(np.int64), stamps)
-    for col in headless.columns[1:]:  # every other column: equal, not close
-        assert np.array_equal(hil[col], headless.column(col)), (col, np.max(np.abs(hil[col] - headless.column(col))))
-    field = np.load(tmp_path / "hil" / "field.npz")
-    assert np.array_equal(field["p"], headless.field)
-    assert np.array_equal(field["t"], stamps / 1e9) and np.array_equal(field["s"], headless.s)
-    # every metric and every final estimate, exactly (summary.json floats round-trip by repr; NaN is null)
-    summary = json.loads((tmp_path / "hil" / "summary.json").read_text())
-    expected = {key: None if isinstance(v, float) and np.isnan(v) else v for key, v in headless.metrics.as_dict().items()}
-    # the duration is a time too: riser-hil's is the last stamp (3.0), the headless one n dt (3.0000000000000004)
-    assert round(summary["metrics"].pop("duration") * 1e9) == round(expected.pop("duration") * 1e9) == stamps[-1]
-    assert summary["metrics"] == expected
-    assert (tmp_path / "hil" / "vessel_offset.png").exists()
+    assert_reproduces_headless(tmp_path / "hil")
 
 
 def test_the_three_nodes_exchange_stamped_messages(tmp_path, ros_ctx):

@@ -51,6 +51,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run plant, actuator and controller with SCHED_FIFO priority N (1-99; needs CAP_SYS_NICE)")
     p.add_argument("--cpu-latency-qos", action="store_true",
                    help="hold /dev/cpu_dma_latency at 0 during the run (idle CPUs poll: fast wake-ups)")
+    p.add_argument("--composed", action="store_true",
+                   help="run plant, actuator and controller composed in one process (riser-twin, one executor)")
     add_scenario_args(p, with_controller=True)
     return p
 
@@ -109,6 +111,7 @@ class Monitor:
                       node.create_subscription(PathMsg, c.PROFILE, self.on_profile, c.QOS_MONITOR),
                       node.create_subscription(JointState, c.PLANT_METRICS, self.on_metrics, c.QOS_LATCHED)]
         self.armed = False
+        self.first_row_wall: float | None = None  # time.monotonic() when the first plant state arrived
 
     def arm(self) -> bool:
         """Subscribe to the plant state (which lets the plant start) once the other subscriptions match."""
@@ -118,6 +121,8 @@ class Monitor:
         return self.armed
 
     def on_plant(self, msg) -> None:
+        if self.first_row_wall is None:
+            self.first_row_wall = time.monotonic()
         self.rows.plant[self.cv.stamp_ns(msg.header.stamp)] = self.cv.read_joint_state(msg)
 
     def on_ctrl(self, msg) -> None:
@@ -172,6 +177,12 @@ def run_hil(args: argparse.Namespace) -> int:
 def start_nodes(args: argparse.Namespace, out: Path, param_file: Path, env: dict) -> Children:
     """The three nodes as child processes loading DIR/params.yaml; their PIDs in DIR/logs/pids.json."""
     children = Children(out / "logs")
+    if getattr(args, "composed", False):  # the same three nodes in one process (riser_plant/twin.py)
+        from riser_plant.twin import twin_command
+
+        children.start("twin", twin_command(param_file), env, fifo_preexec(args.rt_priority))
+        (out / "logs" / "pids.json").write_text(json.dumps(children.pids) + "\n")
+        return children
     for name, (module, extra) in NODES.items():
         cmd = [sys.executable, "-m", module, "--ros-args", "--params-file", str(param_file), "-r", f"__node:={name}"]
         for key, value in extra.items():
@@ -250,10 +261,21 @@ def write_results(mon: Monitor, params: dict, args: argparse.Namespace, out: Pat
     label = f"{params['control.controller']} ({args.mode})"
     timing = {name: v for name, v in (mon.rows.metrics or {}).items() if name in TIMING.names and name != "done"}
     write_outputs(result, out, label, {"hil": {"mode": args.mode, "launcher_wall_s": wall, "plant": timing,
-                                               "scheduling": scheduling, "cpu_latency_qos": bool(args.cpu_latency_qos)}})
+                                               "scheduling": scheduling, "cpu_latency_qos": bool(args.cpu_latency_qos),
+                                               "composed": bool(getattr(args, "composed", False)),
+                                               **startup_figures(mon)}})
     if not args.no_figures and len(result.trace) > 1:
         run_figures(result, out, label)
     return result
+
+
+def startup_figures(mon: Monitor) -> dict:
+    """startup_s: wall seconds from this launcher's process start (interpreter and imports included) to the
+    first plant state (sample 0) received; riser_plant.twin.process_start measures the process start."""
+    from riser_plant.twin import process_start
+
+    first = mon.first_row_wall
+    return {"startup_s": (first - process_start()) if first is not None else float("nan")}
 
 
 def report(result: Result, mon: Monitor, args: argparse.Namespace, out: Path, wall: float) -> None:
@@ -262,7 +284,7 @@ def report(result: Result, mon: Monitor, args: argparse.Namespace, out: Path, wa
     print(f"{label}: {m.duration:g} s simulated in {wall:.1f} s wall ({m.duration / max(wall, 1e-9):.2f}x real time); "
           f"p(w,end) = {m.final_p_tip:.3f} m, max |tau| = {m.max_abs_tau:.3e} N; late samples "
           f"{int(lat.get('late_samples', 0))}, latency p50 {1e3 * lat.get('latency_p50', np.nan):.3f} ms, "
-          f"p99 {1e3 * lat.get('latency_p99', np.nan):.3f} ms")
+          f"p99 {1e3 * lat.get('latency_p99', np.nan):.3f} ms; start-up {startup_figures(mon)['startup_s']:.2f} s")
     print(f"results in {out}/ (trace.csv, summary.json, field.npz, params.yaml, logs/"
           f"{', *.png' if not args.no_figures else ''}){f'; bag in {args.record}' if args.record else ''}")
 

@@ -290,14 +290,24 @@ class PlantNode(Node):
             f"{self.t_ns / 1e9 / (time.monotonic() - self.start_wall):.2f}x real time")
 
 
-def spin_plant(node: PlantNode) -> None:
+def spin_plant(node: PlantNode, executor=None, drain=None) -> None:
     """Spin until shutdown; in realtime mode wake exactly at each sample instant (no periodic timer, whose
-    phase against the start time would be arbitrary) and close the sample there, serving callbacks between."""
-    executor = make_executor()
-    executor.add_node(node)
+    phase against the start time would be arbitrary) and close the sample there, serving callbacks between.
+
+    `executor`: one that already serves other nodes of this process as well (riser-twin); default: a new one
+    for this node alone. `drain`: delivers messages handed over in-process (riser_plant.twin.LocalBus) and
+    returns how often to poll the executor then (0: nothing was delivered, the executor may wait)."""
+    if executor is None:
+        executor = make_executor()
+        executor.add_node(node)
     while rclpy.ok():
+        polls = drain() if drain is not None else 0
         wait = node.seconds_to_tick()
-        executor.spin_once(timeout_sec=0.1 if wait is None else max(0.0, wait))
+        if polls:
+            for _ in range(polls):
+                executor.spin_once(timeout_sec=0.0)
+        else:
+            executor.spin_once(timeout_sec=0.1 if wait is None else max(0.0, wait))
         if wait is not None:
             node.tick()
 
