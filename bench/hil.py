@@ -1,4 +1,4 @@
-"""HIL throughput and latency of the three-process ROS 2 graph (riser-hil).
+"""HIL throughput and latency of the ROS 2 graph (riser-hil), three processes and composed (--composed).
 
     .venv/bin/python bench/hil.py [--lockstep-seconds 20] [--realtime-seconds 60]
 
@@ -8,6 +8,8 @@ and discovery are excluded). Realtime at 1 kHz, real-time factor 1: latency from
 sensors to receiving its applied thrust at the plant (p50, p99, max) and the share of late samples (a sample is
 late when its thrust has not arrived by the next sample instant), untuned and, where permitted, tuned
 (riser-hil --rt-priority 20 --cpu-latency-qos: SCHED_FIFO nodes, idle CPUs polling).
+Every case runs the three-process graph and then the composed one (riser-twin: the same three nodes in one
+process), side by side; "whole run" is the riser-hil command's wall time, start-up and writing included.
 Controller adaptive_inverse_sd (the sampled-data form; the paper-exact law diverges at these rates).
 Traffic stays on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST). Prints figures; asserts nothing.
 """
@@ -19,18 +21,24 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 
 def hil(out: Path, domain: int, *args: str) -> dict:
+    """Run riser-hil; its summary's hil section plus `whole_wall`, the wall time of the whole command (process
+    start, imports, discovery, the run, writing the results)."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                ROS_LOG_DIR=str(out / "roslog"))
     cmd = [sys.executable, "-m", "riser_plant.hil", "--controller", "adaptive_inverse_sd", "--no-figures",
            "--out", str(out), *args]
+    t0 = time.monotonic()
     res = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    whole = time.monotonic() - t0
     if res.returncode != 0:
         raise SystemExit(f"riser-hil failed ({res.returncode}): {res.stderr[-2000:]}")
-    return json.loads((out / "summary.json").read_text())["hil"]["plant"]
+    section = json.loads((out / "summary.json").read_text())["hil"]
+    return {**section["plant"], "startup_s": section.get("startup_s", float("nan")), "whole_wall": whole}
 
 
 def tuned_allowed() -> bool:
@@ -40,39 +48,59 @@ def tuned_allowed() -> bool:
     return fifo_permitted(20) and os.access(CPU_LATENCY_FILE, os.W_OK)
 
 
+GRAPHS = (("3-proc", ()), ("composed", ("--composed",)))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--lockstep-seconds", type=float, default=20.0)
     ap.add_argument("--realtime-seconds", type=float, default=60.0)
+    ap.add_argument("--no-100hz", action="store_true", help="only the 1 kHz cases")
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="bench_hil_"))
-    print(f"# HIL benchmark, {os.cpu_count()} cores, three node processes + launcher, EventsExecutor")
+    print(f"# HIL benchmark, {os.cpu_count()} cores, EventsExecutor; 3-proc: three node processes + launcher; "
+          "composed: riser-twin (one process) + launcher; load = 1-min load average before each run")
     tuning = ("--rt-priority", "20", "--cpu-latency-qos")
     tuned = tuned_allowed()
     if not tuned:
         print("(SCHED_FIFO or /dev/cpu_dma_latency not available here: no tuned runs)")
-    lock = [("1 kHz", "0.001", args.lockstep_seconds, ()), ("100 Hz", "0.01", 5 * args.lockstep_seconds, ())]
+    lock = [("1 kHz", "0.001", args.lockstep_seconds, ())]
     if tuned:
-        lock.insert(1, ("1 kHz", "0.001", args.lockstep_seconds, tuning))
+        lock.append(("1 kHz", "0.001", args.lockstep_seconds, tuning))
+    if not args.no_100hz:
+        lock.append(("100 Hz", "0.01", 5 * args.lockstep_seconds, ()))
+    n = 0
     for rate, period, seconds, extra in lock:
-        t = hil(tmp / f"lock_{period}_{len(extra)}", 210, "--mode", "lockstep", "--control-period", period,
-                "--duration", str(seconds), *extra)
-        print(f"lockstep {rate:6s} ({'tuned' if extra else 'untuned'}): {seconds / t['wall']:6.2f}x real time "
-              f"({seconds:g} s simulated in {t['wall']:.2f} s, {int(t['samples'])} samples; round trip p50 "
-              f"{1e3 * t['latency_p50']:.3f} ms, p99 {1e3 * t['latency_p99']:.3f} ms)")
-    runs = [("1 kHz", "0.001", ()), ("100 Hz", "0.01", ())]
+        for graph, flag in GRAPHS:
+            n += 1
+            load = os.getloadavg()[0]
+            t = hil(tmp / f"lock_{n}", 210, "--mode", "lockstep", "--control-period", period,
+                    "--duration", str(seconds), *flag, *extra)
+            print(f"lockstep {rate:6s} {graph:8s} ({'tuned' if extra else 'untuned'}, load {load:.1f}): plant loop "
+                  f"{seconds / t['wall']:6.2f}x real time, whole run {seconds / t['whole_wall']:5.2f}x "
+                  f"({seconds:g} s simulated, {t['whole_wall']:.1f} s wall incl. start-up {t['startup_s']:.2f} s); "
+                  f"round trip p50 {1e3 * t['latency_p50']:.3f} ms, p99 {1e3 * t['latency_p99']:.3f} ms",
+                  flush=True)
+    runs = [("1 kHz", "0.001", ())]
     if tuned:
-        runs.insert(1, ("1 kHz", "0.001", tuning))
+        runs.append(("1 kHz", "0.001", tuning))
+    if not args.no_100hz:
+        runs.append(("100 Hz", "0.01", ()))
     for rate, period, extra in runs:
-        t = hil(tmp / f"rt_{period}_{len(extra)}", 211, "--mode", "realtime", "--rtf", "1", "--control-period", period,
-                "--duration", str(args.realtime_seconds), *extra)
-        share = 100.0 * t["late_samples"] / max(1.0, t["samples"])
-        label = "tuned: SCHED_FIFO 20 + cpu latency 0" if extra else "untuned"
-        print(f"realtime {rate:6s} (rtf 1, {args.realtime_seconds:g} s, {label}): sensor-to-thrust latency p50 "
-              f"{1e3 * t['latency_p50']:.3f} ms, p99 {1e3 * t['latency_p99']:.3f} ms, max {1e3 * t['latency_max']:.3f} ms; "
-              f"late samples {int(t['late_samples'])} of {int(t['samples'])} ({share:.2f} %); "
-              f"pacing {args.realtime_seconds / t['wall']:.3f}x")
-    print("goals: lockstep 1 kHz >= 1.0x real time; realtime 1 kHz p99 < 1 ms and < 0.1 % late")
+        for graph, flag in GRAPHS:
+            n += 1
+            load = os.getloadavg()[0]
+            t = hil(tmp / f"rt_{n}", 211, "--mode", "realtime", "--rtf", "1", "--control-period", period,
+                    "--duration", str(args.realtime_seconds), *flag, *extra)
+            share = 100.0 * t["late_samples"] / max(1.0, t["samples"])
+            label = "tuned" if extra else "untuned"
+            print(f"realtime {rate:6s} {graph:8s} ({label}, load {load:.1f}; rtf 1, {args.realtime_seconds:g} s): "
+                  f"latency p50 {1e3 * t['latency_p50']:.3f} ms, p99 {1e3 * t['latency_p99']:.3f} ms, max "
+                  f"{1e3 * t['latency_max']:.3f} ms; late {int(t['late_samples'])} of {int(t['samples'])} "
+                  f"({share:.2f} %); pacing {args.realtime_seconds / t['wall']:.3f}x; start-up {t['startup_s']:.2f} s",
+                  flush=True)
+    print("goals (composed): lockstep 1 kHz >= 3x real time (plant loop), >= 2x whole 20 s run; realtime 1 kHz "
+          "untuned < 0.1 % late, p99 < 1 ms; start-up < 2 s")
 
 
 if __name__ == "__main__":

@@ -112,6 +112,7 @@ class Monitor:
                       node.create_subscription(JointState, c.PLANT_METRICS, self.on_metrics, c.QOS_LATCHED)]
         self.armed = False
         self.first_row_wall: float | None = None  # time.monotonic() when the first plant state arrived
+        self.spawned_wall: float | None = None  # when the nodes were started
 
     def arm(self) -> bool:
         """Subscribe to the plant state (which lets the plant start) once the other subscriptions match."""
@@ -274,8 +275,11 @@ def startup_figures(mon: Monitor) -> dict:
     first plant state (sample 0) received; riser_plant.twin.process_start measures the process start."""
     from riser_plant.twin import process_start
 
-    first = mon.first_row_wall
-    return {"startup_s": (first - process_start()) if first is not None else float("nan")}
+    t0, nan = process_start(), float("nan")
+    first, spawned = mon.first_row_wall, mon.spawned_wall
+    return {"startup_s": (first - t0) if first is not None else nan,
+            "startup": {"nodes_started_s": (spawned - t0) if spawned is not None else nan,
+                        "first_sample_s": (first - t0) if first is not None else nan}}
 
 
 def report(result: Result, mon: Monitor, args: argparse.Namespace, out: Path, wall: float) -> None:
@@ -297,14 +301,17 @@ def _run_graph(args: argparse.Namespace, params: dict, out: Path, param_file: Pa
     from riser_msgs_py.node_utils import make_executor
 
     env = ros_env()
-    children = start_nodes(args, out, param_file, env)
-    scheduling = {name: "{} {}".format(*scheduling_of(pid)) for name, pid in children.pids.items()}
-    recorder = None
+    # this launcher's participant and monitor first, the nodes after: DDS discovery is fast when the newcomer
+    # finds the others already there, and 2-3 s slower when two participants start at the same moment
     rclpy.init(args=None)
     node = Node("riser_hil")
     mon = Monitor(node)
     executor = make_executor()
     executor.add_node(node)
+    children = start_nodes(args, out, param_file, env)
+    mon.spawned_wall = time.monotonic()
+    scheduling = {name: "{} {}".format(*scheduling_of(pid)) for name, pid in children.pids.items()}
+    recorder = None
     t0 = time.monotonic()
     try:
         with interrupt_flag() as flag:

@@ -51,13 +51,13 @@ def node_table() -> list[tuple[str, type, dict]]:
             for name, (module, extra) in NODES.items()]
 
 
-def build_nodes(context=None) -> list:
+def build_nodes(context=None, table=None) -> list:
     """The three nodes, constructed in riser-hil's order in `context` (None: the default context)."""
     from rclpy.parameter import Parameter
 
     nodes = []
     try:
-        for name, cls, extra in node_table():
+        for name, cls, extra in table or node_table():
             overrides = [Parameter(key, value=value) for key, value in extra.items()]
             kwargs = {"context": context} if context is not None else {}
             nodes.append(cls(name, parameter_overrides=overrides, **kwargs))
@@ -215,10 +215,12 @@ def main(args=None) -> int:
 
     from riser_msgs_py.node_utils import settle_garbage
 
+    # join the DDS graph first: participant discovery then runs while the imports (numpy, numba, the core) do
     rclpy.init(args=sys.argv if args is None else args)
+    table = node_table()
     nodes: list = []
     try:
-        nodes = build_nodes()
+        nodes = build_nodes(table=table)
         settle_garbage()
         nodes[0].get_logger().info(f"{READY}: {', '.join(n.get_name() for n in nodes)} in one process "
                                    f"({time.monotonic() - t_start:.2f} s after start)")
