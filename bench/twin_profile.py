@@ -33,6 +33,30 @@ def per_call(fn, n: int = 2000) -> float:
     return 1e6 * (time.perf_counter() - t) / n
 
 
+CATEGORIES = (  # (label, predicate on (file, function name)); the first that matches takes a function's own time
+    ("publish on the wire (rclpy: message -> C, serialise, DDS write)", lambda f, n: n == "publish" and "rclpy" in f),
+    ("executor: wait, take, deserialise, dispatch (EventsExecutor, C++)", lambda f, n: n == "spin_once"),
+    ("LocalBus: copies, queue, dropping the wire copies", lambda f, n: f.endswith("twin.py")),
+    ("FD kernel + law + backlash (numba)", lambda f, n: n in ("advance", "update", "controller_update",
+                                                              "boundary", "plant_advance") or "riser_core" in f),
+    ("node callbacks and message fields (Python)", lambda f, n: True),
+)
+
+
+def budget(stats, samples: int) -> None:
+    """Own time of every profiled function, in categories, per sample [us] (cProfile inflates Python parts)."""
+    totals = {label: 0.0 for label, _ in CATEGORIES}
+    for (file, _, name), (_, _, tottime, _, _) in stats.stats.items():
+        for label, match in CATEGORIES:
+            if match(file, name):
+                totals[label] += tottime
+                break
+    total = sum(v for v in totals.values() if v)
+    print(f"per-sample budget under cProfile ({1e6 * total / samples:.0f} us per sample in all):")
+    for label, _ in CATEGORIES:
+        print(f"  {label:70s} {1e6 * (totals[label] or 0.0) / samples:7.1f} us")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=5.0)
@@ -74,10 +98,9 @@ def main() -> None:
     t1 = time.perf_counter()
     spins = 0
     while not plant.finished:
-        polls = bus.drain() if bus is not None else 0
-        for _ in range(polls or 1):
-            ex.spin_once(timeout_sec=0.0 if polls else 0.1)
-            spins += 1
+        busy = bus is not None and bus.drain()
+        ex.spin_once(timeout_sec=0.0 if busy else 0.1)
+        spins += 1
     wall = time.perf_counter() - t1
     if prof is not None:
         prof.disable()
@@ -123,7 +146,8 @@ def main() -> None:
     if prof is not None:
         import pstats
 
-        pstats.Stats(prof).sort_stats("tottime").print_stats(18)
+        budget(pstats.Stats(prof), k)
+        pstats.Stats(prof).sort_stats("tottime").print_stats(14)
     for n in (ctrl, act, plant):
         n.destroy_node()
     rclpy.shutdown()

@@ -310,7 +310,7 @@ def colcon_install(tmp_path_factory):
 
 
 def test_colcon_install_layout(colcon_install):
-    for pkg, exes in (("riser_plant", ("plant", "backlash_actuator", "riser-hil")), ("riser_controller", ("controller",))):
+    for pkg, exes in (("riser_plant", ("plant", "backlash_actuator", "riser-hil", "riser-twin")), ("riser_controller", ("controller",))):
         for exe in exes:
             path = colcon_install / pkg / "lib" / pkg / exe
             assert path.exists() and os.access(path, os.X_OK), path
@@ -341,8 +341,8 @@ def test_installed_executable_starts_where_ros2_run_looks(colcon_install, tmp_pa
     assert proc.returncode == 0
 
 
-def _load_launch_description():
-    """Execute launch/hil.launch.py with stand-ins for `launch`/`launch_ros` (not installable from PyPI)."""
+def _load_launch_description(name: str = "hil.launch.py"):
+    """Execute launch/<name> with stand-ins for `launch`/`launch_ros` (not installable from PyPI)."""
     created = []
 
     class Recorder:
@@ -360,13 +360,13 @@ def _load_launch_description():
         "launch_ros.actions": types.SimpleNamespace(Node=Recorder),
         "ament_index_python.packages": types.SimpleNamespace(get_package_share_directory=lambda p: f"/share/{p}"),
     }
-    source = (REPO / "riser_plant" / "launch" / "hil.launch.py").read_text()
+    source = (REPO / "riser_plant" / "launch" / name).read_text()
     ast.parse(source)
     saved = {k: sys.modules.get(k) for k in fake}
     sys.modules.update(fake)
     try:
         scope: dict = {}
-        exec(compile(source, "hil.launch.py", "exec"), scope)
+        exec(compile(source, name, "exec"), scope)
         return scope["generate_launch_description"](), scope
     finally:
         for k, v in saved.items():
@@ -399,6 +399,31 @@ def test_launch_file_run_against_launch_stand_ins_declares_the_riser_hil_graph(c
     declared = {a.args[0]: a.kwargs.get("default_value") for a in items if "executable" not in a.kwargs}
     assert declared["node_prefix"] == ""  # untuned unless asked for
     assert (colcon_install / "riser_plant" / "share" / "riser_plant" / "config" / "paper.yaml").exists()
+
+
+def test_twin_launch_file_starts_riser_twin_with_the_hil_launch_parameters(colcon_install):
+    """twin.launch.py (stand-ins, as above): one process, the installed riser-twin, no node name (it would rename
+    all three nodes), the same parameters and arguments as hil.launch.py; riser-twin itself builds the nodes of
+    riser-hil's NODES with their extras."""
+    from riser_plant.twin import node_table
+
+    items, _ = _load_launch_description("twin.launch.py")
+    hil_items, _ = _load_launch_description("hil.launch.py")
+    nodes = [i for i in items if "executable" in i.kwargs]
+    assert len(nodes) == 1
+    kw = nodes[0].kwargs
+    assert (kw["package"], kw["executable"]) == ("riser_plant", "riser-twin") and "name" not in kw
+    assert (colcon_install / "riser_plant" / "lib" / "riser_plant" / "riser-twin").exists()
+    paper, params_file, overrides = kw["parameters"]
+    hil_kw = next(i for i in hil_items if "executable" in i.kwargs).kwargs
+    assert [paper, params_file.args, overrides.keys()] == [hil_kw["parameters"][0], hil_kw["parameters"][1].args,
+                                                            hil_kw["parameters"][2].keys()]
+    assert kw["prefix"].args == ("node_prefix",)
+    declared = lambda its: {a.args[0]: a.kwargs.get("default_value") for a in its if "executable" not in a.kwargs}  # noqa: E731
+    assert declared(items) == declared(hil_items)
+    from riser_plant.hil import NODES
+
+    assert [(name, extra) for name, _, extra in node_table()] == [(n, e) for n, (_, e) in NODES.items()]
 
 
 def test_parameters_are_read_at_start_and_later_changes_are_refused(tmp_path, ros_ctx):

@@ -60,13 +60,25 @@ def test_composed_realtime_run_closes_every_sample_and_writes_every_output_perio
     assert "run complete: t = 2 s, 2000 samples" in (tmp_path / "rt" / "logs" / "twin.log").read_text()
 
 
+def _plain(value):
+    """A decoded (rosbags) message as nested tuples and lists, comparable with ==."""
+    if hasattr(value, "__dataclass_fields__"):
+        return tuple((name, _plain(getattr(value, name))) for name in value.__dataclass_fields__)
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    return value
+
+
 def _content(bag, topic: str) -> list:
-    """A topic's messages in order: raw CDR bytes, except the metrics (their timing fields are wall clock)."""
+    """A topic's messages in order, every field decoded (not raw bytes: rclpy leaves the alignment padding
+    after a string uninitialised); the metrics without their wall-clock timing fields."""
     from riser_core.layouts import TIMING
 
-    if topic != "/riser/plant/metrics":
-        return [bytes(data) for t, _, data in bag.messages([topic])]
     wall = {"wall", "latency_p50", "latency_p99", "latency_max", "latency_mean"} & set(TIMING.names)
+    if topic != "/riser/plant/metrics":
+        return [_plain(m) for _, m in bag.decoded(topic)]
     return [(m.header.stamp.sec, m.header.stamp.nanosec,
              [(n, v) for n, v in zip(m.name, m.position) if n not in wall]) for _, m in bag.decoded(topic)]
 
@@ -93,7 +105,7 @@ def test_a_recorder_in_another_process_records_a_composed_run_like_a_three_proce
     for topic in composed.topics:
         a, b = _content(composed, topic), _content(three, topic)
         if resent and topic != "/riser/plant/metrics":  # a re-sent sample is answered again: compare distinct ones
-            a, b = list(dict.fromkeys(a)), list(dict.fromkeys(b))
+            a, b = [m for i, m in enumerate(a) if m not in a[:i]], [m for i, m in enumerate(b) if m not in b[:i]]
         assert len(a) == len(b), (topic, len(a), len(b))
         assert a == b, topic
         ta, tb = composed.topics[topic], three.topics[topic]
@@ -107,3 +119,78 @@ def test_riser_twin_refuses_a_bad_parameter_with_one_line(tmp_path, module):
     out = res.stdout + res.stderr
     assert res.returncode == 2, out
     assert "is unstable for N = 20 segments" in out and "Traceback" not in out
+
+
+def test_local_bus_encoders_and_copies_are_exact():
+    """The struct encoders are in use for the four control-loop types and write what rclpy deserialises back
+    to the same message; fast_copy gives an equal, independent message."""
+    from geometry_msgs.msg import PointStamped, Vector3Stamped, WrenchStamped
+    from rclpy.serialization import deserialize_message, serialize_message
+    from rosgraph_msgs.msg import Clock
+
+    from riser_msgs_py import convert as cv
+    from riser_plant.twin import encoder_for, fast_copy
+
+    rng = np.random.default_rng(12)
+    built = {PointStamped: lambda v, ns: cv.displacement_msg(v, ns), Vector3Stamped: lambda v, ns: cv.shear_msg(v, 7.0, ns),
+             WrenchStamped: lambda v, ns: cv.wrench_msg(v, ns), Clock: lambda v, ns: cv.clock_msg(ns)}
+    for msg_type, build in built.items():
+        enc = encoder_for(msg_type)
+        assert enc is not None, msg_type
+        for _ in range(200):
+            msg = build(float(rng.normal() * 10.0 ** rng.integers(-9, 10)), int(rng.integers(0, 2**60)))
+            data = enc(msg)
+            assert deserialize_message(data, msg_type) == msg and len(data) == len(serialize_message(msg))
+            copy = fast_copy(msg)
+            assert copy == msg and copy is not msg
+    msg = cv.wrench_msg(1.0, 5)
+    copy = fast_copy(msg)
+    cv.set_wrench(msg, 2.0, 6)  # the producer reuses its message: the queued copy keeps what was published
+    assert cv.read_wrench(copy) == (5, 1.0)
+
+
+def test_a_command_from_another_process_reaches_the_composed_actuator(tmp_path):
+    """The LocalBus drops only the wire copies of what it delivered in-process: a command published by another
+    process (this test) is answered by the composed actuator, through the backlash (5e6 N from rest -> 2e6 N)."""
+    import rclpy
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.node import Node
+
+    from riser_core.params import merge, to_ros_yaml
+    from riser_msgs_py import contract as c
+    from riser_msgs_py import convert as cv
+    from riser_msgs_py.node_utils import make_executor
+    from helpers import params_with
+    from rosutil import start, stop, wait_for
+
+    env = twin_env(tmp_path)
+    pfile = tmp_path / "params.yaml"  # no monitor will come: the plant never starts, the loop stays quiet
+    pfile.write_text(to_ros_yaml(merge(params_with(), {"hil.expected_monitors": 5, "hil.watchdog_timeout": 60.0},
+                                       "test")))
+    proc = start([sys.executable, "-m", "riser_plant.twin", "--ros-args", "--params-file", str(pfile)], env,
+                 tmp_path / "twin.log")
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
+    node = Node("probe", context=ctx)
+    thrust: list = []
+    node.create_subscription(WrenchStamped, c.THRUST, lambda m: thrust.append(cv.read_wrench(m)), c.QOS_CONTROL)
+    pub = node.create_publisher(WrenchStamped, c.COMMAND, c.QOS_CONTROL)
+    ex = make_executor(context=ctx) if "context" in make_executor.__code__.co_varnames else None
+    if ex is None:
+        from rclpy.executors import SingleThreadedExecutor
+
+        ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    spin = lambda: ex.spin_once(timeout_sec=0.05)  # noqa: E731
+    try:
+        assert wait_for(lambda: "twin: nodes ready" in (tmp_path / "twin.log").read_text(), 120)
+        # the composed actuator's subscription and this probe's thrust subscription are matched
+        assert wait_for(lambda: pub.get_subscription_count() > 0 and node.count_publishers(c.THRUST) > 0, 60, spin)
+        pub.publish(cv.wrench_msg(5.0e6, 5_000_000))
+        assert wait_for(lambda: (5_000_000, 2.0e6) in thrust, 30, spin), (thrust, (tmp_path / "twin.log").read_text())
+    finally:
+        stop(proc)
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+    assert thrust.count((5_000_000, 2.0e6)) == 1

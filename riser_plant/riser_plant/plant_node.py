@@ -296,18 +296,14 @@ def spin_plant(node: PlantNode, executor=None, drain=None) -> None:
 
     `executor`: one that already serves other nodes of this process as well (riser-twin); default: a new one
     for this node alone. `drain`: delivers messages handed over in-process (riser_plant.twin.LocalBus) and
-    returns how often to poll the executor then (0: nothing was delivered, the executor may wait)."""
+    returns True if it delivered any (then the executor is only polled, not waited on)."""
     if executor is None:
         executor = make_executor()
         executor.add_node(node)
     while rclpy.ok():
-        polls = drain() if drain is not None else 0
+        busy = drain is not None and drain()
         wait = node.seconds_to_tick()
-        if polls:
-            for _ in range(polls):
-                executor.spin_once(timeout_sec=0.0)
-        else:
-            executor.spin_once(timeout_sec=0.1 if wait is None else max(0.0, wait))
+        executor.spin_once(timeout_sec=0.0 if busy else 0.1 if wait is None else max(0.0, wait))
         if wait is not None:
             node.tick()
 

@@ -18,8 +18,10 @@ off (every message then goes through DDS only, for comparisons).
 """
 from __future__ import annotations
 
+import copy
 import importlib
 import os
+import struct
 import sys
 import time
 
@@ -68,23 +70,92 @@ def build_nodes(context=None, table=None) -> list:
     return nodes
 
 
-def fast_copy(msg):
-    """A deep copy of a rosidl message without its __init__ (which costs ~15 us for a WrenchStamped): every
-    slot copied, nested messages recursively, sequences and arrays copied. Equal (==) to the original."""
-    cls = type(msg)
-    new = cls.__new__(cls)
+def _plan(cls) -> tuple:
+    """How to copy a rosidl message class: (class, ((slot, plan of a nested message or None, is a sequence), ...))."""
+    sample = cls()
+    plan = []
     for slot in cls.__slots__:
+        value = getattr(sample, slot)
+        nested = _plan(type(value)) if hasattr(value, "get_fields_and_field_types") else None
+        plan.append((slot, nested, not isinstance(value, (str, bytes, int, float, bool)) and nested is None))
+    return cls, tuple(plan)
+
+
+_PLANS: dict = {}
+
+
+def _copy(plan: tuple, msg):
+    cls, slots = plan
+    new = cls.__new__(cls)
+    for slot, nested, other in slots:
         value = getattr(msg, slot)
-        if hasattr(value, "get_fields_and_field_types"):
-            value = fast_copy(value)
-        elif isinstance(value, list):
-            value = [fast_copy(v) if hasattr(v, "get_fields_and_field_types") else v for v in value]
-        elif hasattr(value, "copy"):  # array.array has no .copy, numpy arrays do
-            value = value.copy()
-        elif type(value).__name__ == "array":
-            value = type(value)(value.typecode, value)
+        if nested is not None:
+            value = _copy(nested, value)
+        elif other:  # sequences, arrays: copied whole
+            value = copy.deepcopy(value)
         setattr(new, slot, value)
     return new
+
+
+def fast_copy(msg):
+    """A deep copy of a rosidl message without its __init__ (~15 us for a WrenchStamped): every slot copied,
+    nested messages recursively (each class's slot plan is worked out once). Equal (==) to the original."""
+    plan = _PLANS.get(type(msg))
+    if plan is None:
+        plan = _PLANS[type(msg)] = _plan(type(msg))
+    return _copy(plan, msg)
+
+
+_CDR_LE = b"\x00\x01\x00\x00"  # CDR encapsulation, little endian (what rmw_fastrtps writes)
+_HDR = struct.Struct("<iII")
+_D3 = struct.Struct("<3d")
+_D6 = struct.Struct("<6d")
+_TIME = struct.Struct("<iI")
+
+
+def _header_bytes(header) -> bytes:
+    """std_msgs/Header in CDR: stamp, frame_id (length with its NUL), padded to 8 for the doubles that follow."""
+    frame = header.frame_id.encode()
+    n = len(frame) + 1
+    return _HDR.pack(header.stamp.sec, header.stamp.nanosec, n) + frame + b"\x00" * (1 + (-(12 + n)) % 8)
+
+
+ENCODERS = {  # message type -> CDR bytes as rclpy's serialisation writes them (checked by encoder_for)
+    "PointStamped": lambda m: _CDR_LE + _header_bytes(m.header) + _D3.pack(m.point.x, m.point.y, m.point.z),
+    "Vector3Stamped": lambda m: _CDR_LE + _header_bytes(m.header) + _D3.pack(m.vector.x, m.vector.y, m.vector.z),
+    "WrenchStamped": lambda m: _CDR_LE + _header_bytes(m.header) + _D6.pack(
+        m.wrench.force.x, m.wrench.force.y, m.wrench.force.z, m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z),
+    "Clock": lambda m: _CDR_LE + _TIME.pack(m.clock.sec, m.clock.nanosec),
+}
+
+
+def encoder_for(msg_type):
+    """The struct encoder of msg_type if there is one and it writes what rclpy's serialisation writes for a set
+    of probe messages (frame ids of every length mod 8, stamps, values): the same length, and bytes that
+    deserialise to the same message (rclpy leaves the alignment padding after a string uninitialised, the
+    encoder writes zeros there); else None (then messages of this type are published as usual)."""
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    enc = ENCODERS.get(msg_type.__name__)
+    if enc is None:
+        return None
+    for i, frame in enumerate(("", "v", "vessel", "riser_x", "abcdefgh", "abcdefghijklmnop", "abcdefghi")):
+        value = (-1.0) ** i * 1.5 ** (7 * i) * 3.3e-3
+        msg = msg_type()
+        if hasattr(msg, "header"):
+            msg.header.frame_id = frame
+            msg.header.stamp.sec, msg.header.stamp.nanosec = 12 + i, 345_678_901 + i
+            for name in ("point", "vector"):
+                if hasattr(msg, name):
+                    getattr(msg, name).x, getattr(msg, name).z = value, -2 * value
+            if hasattr(msg, "wrench"):
+                msg.wrench.force.x, msg.wrench.torque.z = value, -value
+        else:
+            msg.clock.sec, msg.clock.nanosec = 3 + i, 999_999_999 - i
+        data = enc(msg)
+        if len(data) != len(serialize_message(msg)) or deserialize_message(data, msg_type) != msg:
+            return None
+    return enc
 
 
 def stamp_of_cdr(data: bytes) -> int:
@@ -94,7 +165,7 @@ def stamp_of_cdr(data: bytes) -> int:
     return sec * 1_000_000_000 + nanosec
 
 
-_STAMP = __import__("struct").Struct("<iI")  # little-endian CDR (the encapsulation rmw_fastrtps writes)
+_STAMP = struct.Struct("<iI")  # little-endian CDR (the encapsulation rmw_fastrtps writes)
 
 
 class LocalBus:
@@ -105,8 +176,10 @@ class LocalBus:
     five times per sample plus /clock. For each topic that a composed node publishes and another composed
     node subscribes (the sensors, command, thrust, /clock), the bus wraps the publisher: publish() still
     publishes on the wire (recorders, monitors and any node in another process see exactly the same
-    messages), and in addition queues a copy (fast_copy, ~5 us) for each in-process subscription; the
-    plant's spin loop delivers the queue in order (drain). The in-process subscriptions stay in the graph
+    messages), and in addition queues a copy (fast_copy, a few us) for each in-process subscription; the
+    plant's spin loop delivers the queue in order (drain). The wire copy of the four control-loop types is
+    serialised by a struct encoder (ENCODERS, checked byte for byte against rclpy's serialisation at start)
+    and published as bytes, which skips rclpy's Python-to-C message conversion. The in-process subscriptions stay in the graph
     with their topic, type and QoS; their DDS copy of a message the bus already delivered is taken raw
     (never deserialised) and dropped, recognised by the stamp it carries: each subscription keeps the stamps
     the bus delivered to it in publication order, DDS delivers one publisher's messages in that order, so a
@@ -141,6 +214,7 @@ class LocalBus:
     def _publisher(self, pub, wire_publish, targets):
         expected, queue = self.expected, self.queue
         lifecycle = hasattr(pub, "is_activated")
+        encode = encoder_for(pub.msg_type)
         targets_expected = [(expected[id(sub)], callback) for _, sub, callback in targets]
 
         def publish(msg) -> None:
@@ -153,7 +227,7 @@ class LocalBus:
                 stamps.append(ns)
                 queue.append((callback, fast_copy(msg)))
             self.outstanding += len(targets_expected)
-            wire_publish(msg)
+            wire_publish(msg if encode is None else encode(msg))
 
         return publish
 
@@ -175,20 +249,21 @@ class LocalBus:
 
         return on_raw
 
-    def drain(self, limit: int = 64) -> int:
-        """Deliver queued messages in order (and what those callbacks publish in turn), at most `limit`, so that
-        the executor runs between; returns how often the executor should then be polled without blocking (the
-        wire copies still to take and drop, at least 1), or 0 if nothing was queued (then it may block)."""
+    def drain(self, limit: int = 64) -> bool:
+        """Deliver queued messages in order (and what those callbacks publish in turn), at most `limit` (about ten
+        lockstep samples), so that the executor runs between; True if any was delivered: then the executor is
+        polled once without blocking, which takes every wire copy that is ready (an EventsExecutor spin_once
+        runs every ready event; each call costs tens of microseconds even when idle, so one per batch)."""
         queue = self.queue
         if not queue:
-            return 0
+            return False
         n = 0
         while queue and n < limit:
             callback, msg = queue.popleft()
             callback(msg)
             n += 1
         self.delivered += n
-        return max(1, self.outstanding)
+        return True
 
 
 def spin_composed(nodes: list, local: bool = True) -> None:
