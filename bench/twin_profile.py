@@ -34,12 +34,13 @@ def per_call(fn, n: int = 2000) -> float:
 
 
 CATEGORIES = (  # (label, predicate on (file, function name)); the first that matches takes a function's own time
-    ("publish on the wire (rclpy: message -> C, serialise, DDS write)", lambda f, n: n == "publish" and "rclpy" in f),
-    ("executor: wait, take, deserialise, dispatch (EventsExecutor, C++)", lambda f, n: n == "spin_once"),
-    ("LocalBus: copies, queue, dropping the wire copies", lambda f, n: f.endswith("twin.py")),
-    ("FD kernel + law + backlash (numba)", lambda f, n: n in ("advance", "update", "controller_update",
-                                                              "boundary", "plant_advance") or "riser_core" in f),
-    ("node callbacks and message fields (Python)", lambda f, n: True),
+    ("wire publish: rclpy publish/publish_raw, Fast DDS write incl. in-process delivery",
+     lambda f, n: f == "~" and "publish" in n),
+    ("executor: EventsExecutor spin_once (wait, take of the wire copies, dispatch; C++)",
+     lambda f, n: "spin_once" in n),
+    ("LocalBus: fast_copy, CDR encoders, queue, dropping wire copies (twin.py)", lambda f, n: f.endswith("twin.py")),
+    ("kernels: FD step, law, backlash (numba, riser_core)", lambda f, n: "riser_core" in f),
+    ("node callbacks, message fields, rclpy Python (everything else)", lambda f, n: True),
 )
 
 
@@ -147,7 +148,6 @@ def main() -> None:
         import pstats
 
         budget(pstats.Stats(prof), k)
-        pstats.Stats(prof).sort_stats("tottime").print_stats(14)
     for n in (ctrl, act, plant):
         n.destroy_node()
     rclpy.shutdown()

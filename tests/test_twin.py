@@ -154,12 +154,12 @@ def test_a_command_from_another_process_reaches_the_composed_actuator(tmp_path):
     process (this test) is answered by the composed actuator, through the backlash (5e6 N from rest -> 2e6 N)."""
     import rclpy
     from geometry_msgs.msg import WrenchStamped
+    from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
 
     from riser_core.params import merge, to_ros_yaml
     from riser_msgs_py import contract as c
     from riser_msgs_py import convert as cv
-    from riser_msgs_py.node_utils import make_executor
     from helpers import params_with
     from rosutil import start, stop, wait_for
 
@@ -175,11 +175,7 @@ def test_a_command_from_another_process_reaches_the_composed_actuator(tmp_path):
     thrust: list = []
     node.create_subscription(WrenchStamped, c.THRUST, lambda m: thrust.append(cv.read_wrench(m)), c.QOS_CONTROL)
     pub = node.create_publisher(WrenchStamped, c.COMMAND, c.QOS_CONTROL)
-    ex = make_executor(context=ctx) if "context" in make_executor.__code__.co_varnames else None
-    if ex is None:
-        from rclpy.executors import SingleThreadedExecutor
-
-        ex = SingleThreadedExecutor(context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)  # this probe's own context (make_executor uses the default one)
     ex.add_node(node)
     spin = lambda: ex.spin_once(timeout_sec=0.05)  # noqa: E731
     try:
