@@ -17,11 +17,11 @@ import numpy as np
 import pytest
 
 from helpers import params_with
+from hil_checks import COMMON_ARGS, EQUALITY_CASES, assert_reproduces_headless
 from rosutil import REPO, node_cmd, pid_alive, ros_env, start, stop, wait_for
 from riser_core.actuator import Actuator
 from riser_core.outputs import read_trace
-from riser_core.params import load_params, merge, to_ros_yaml
-from riser_core.simulation import Scenario, run
+from riser_core.params import merge, to_ros_yaml
 
 try:  # rclpy is pinned in requirements.lock: an install without it is broken, never a reason to skip
     import rclpy
@@ -47,40 +47,12 @@ def ros_ctx(tmp_path, monkeypatch):
     rclpy.shutdown()
 
 
-@pytest.mark.parametrize("args,files,sets", [
-    (("--controller", "adaptive_inverse_sd", "--control-period", "0.001"), (),
-     ("control.controller=adaptive_inverse_sd", "control.period=0.001")),
-    # the HIL scenario: adaptive_inverse_hil at 10 ms with the thruster limits (the installed file, by name)
-    (("--params", "thruster.yaml", "--control-period", "0.01"), ("thruster.yaml",), ()),
-], ids=["adaptive_inverse_sd-1ms", "thruster.yaml-10ms"])
-def test_lockstep_run_reproduces_the_headless_run_to_the_last_bit(tmp_path, args, files, sets):
+@pytest.mark.parametrize("case", list(EQUALITY_CASES))
+def test_lockstep_run_reproduces_the_headless_run_to_the_last_bit(tmp_path, case):
     env = ros_env(tmp_path)
-    res = riser_hil(tmp_path, env, "--mode", "lockstep", *args, "--duration", "3", "--set", "riser.d_a=2e5",
-                    "--out", str(tmp_path / "hil"))
+    res = riser_hil(tmp_path, env, *COMMON_ARGS, *EQUALITY_CASES[case][0], "--out", str(tmp_path / "hil"))
     assert res.returncode == 0, res.stderr + res.stdout
-    hil = read_trace(tmp_path / "hil" / "trace.csv")  # written with %.17g: read back bit for bit
-    params = load_params(list(files), [*sets, "riser.d_a=2e5"])
-    headless = run(Scenario(params, 3.0))
-    assert float(np.max(np.abs(headless.column("tau")))) > 0.0  # the thruster did act
-    assert len(hil["t"]) == len(headless.trace) == 61
-    assert list(hil) == list(headless.columns)
-    # time: riser-hil's t is the row's header stamp, exact ns, over 1e9 (hil.assemble: ns / 1e9); the headless t
-    # is n dt. Both must name the same ns stamp, one row per 0.05 s output period
-    stamps = np.arange(61, dtype=np.int64) * 50_000_000
-    assert np.array_equal(hil["t"], stamps / 1e9)
-    assert np.array_equal(np.rint(headless.column("t") * 1e9).astype(np.int64), stamps)
-    for col in headless.columns[1:]:  # every other column: equal, not close
-        assert np.array_equal(hil[col], headless.column(col)), (col, np.max(np.abs(hil[col] - headless.column(col))))
-    field = np.load(tmp_path / "hil" / "field.npz")
-    assert np.array_equal(field["p"], headless.field)
-    assert np.array_equal(field["t"], stamps / 1e9) and np.array_equal(field["s"], headless.s)
-    # every metric and every final estimate, exactly (summary.json floats round-trip by repr; NaN is null)
-    summary = json.loads((tmp_path / "hil" / "summary.json").read_text())
-    expected = {key: None if isinstance(v, float) and np.isnan(v) else v for key, v in headless.metrics.as_dict().items()}
-    # the duration is a time too: riser-hil's is the last stamp (3.0), the headless one n dt (3.0000000000000004)
-    assert round(summary["metrics"].pop("duration") * 1e9) == round(expected.pop("duration") * 1e9) == stamps[-1]
-    assert summary["metrics"] == expected
-    assert (tmp_path / "hil" / "vessel_offset.png").exists()
+    assert_reproduces_headless(tmp_path / "hil", case)
 
 
 def test_the_three_nodes_exchange_stamped_messages(tmp_path, ros_ctx):
@@ -339,7 +311,7 @@ def colcon_install(tmp_path_factory):
 
 
 def test_colcon_install_layout(colcon_install):
-    for pkg, exes in (("riser_plant", ("plant", "backlash_actuator", "riser-hil")), ("riser_controller", ("controller",))):
+    for pkg, exes in (("riser_plant", ("plant", "backlash_actuator", "riser-hil", "riser-twin")), ("riser_controller", ("controller",))):
         for exe in exes:
             path = colcon_install / pkg / "lib" / pkg / exe
             assert path.exists() and os.access(path, os.X_OK), path
@@ -371,8 +343,8 @@ def test_installed_executable_starts_where_ros2_run_looks(colcon_install, tmp_pa
     assert proc.returncode == 0
 
 
-def _load_launch_description():
-    """Execute launch/hil.launch.py with stand-ins for `launch`/`launch_ros` (not installable from PyPI)."""
+def _load_launch_description(name: str = "hil.launch.py"):
+    """Execute launch/<name> with stand-ins for `launch`/`launch_ros` (not installable from PyPI)."""
     created = []
 
     class Recorder:
@@ -390,13 +362,13 @@ def _load_launch_description():
         "launch_ros.actions": types.SimpleNamespace(Node=Recorder),
         "ament_index_python.packages": types.SimpleNamespace(get_package_share_directory=lambda p: f"/share/{p}"),
     }
-    source = (REPO / "riser_plant" / "launch" / "hil.launch.py").read_text()
+    source = (REPO / "riser_plant" / "launch" / name).read_text()
     ast.parse(source)
     saved = {k: sys.modules.get(k) for k in fake}
     sys.modules.update(fake)
     try:
         scope: dict = {}
-        exec(compile(source, "hil.launch.py", "exec"), scope)
+        exec(compile(source, name, "exec"), scope)
         return scope["generate_launch_description"](), scope
     finally:
         for k, v in saved.items():
@@ -433,6 +405,31 @@ def test_launch_file_run_against_launch_stand_ins_declares_the_riser_hil_graph(c
     assert (declared["controller"], declared["control_period"]) == ("adaptive_inverse_hil", "0.01")
     assert (colcon_install / "riser_plant" / "share" / "riser_plant" / "config" / "thruster.yaml").exists()
     assert (colcon_install / "riser_plant" / "share" / "riser_plant" / "config" / "paper.yaml").exists()
+
+
+def test_twin_launch_file_starts_riser_twin_with_the_hil_launch_parameters(colcon_install):
+    """twin.launch.py (stand-ins, as above): one process, the installed riser-twin, no node name (it would rename
+    all three nodes), the same parameters and arguments as hil.launch.py; riser-twin itself builds the nodes of
+    riser-hil's NODES with their extras."""
+    from riser_plant.twin import node_table
+
+    items, _ = _load_launch_description("twin.launch.py")
+    hil_items, _ = _load_launch_description("hil.launch.py")
+    nodes = [i for i in items if "executable" in i.kwargs]
+    assert len(nodes) == 1
+    kw = nodes[0].kwargs
+    assert (kw["package"], kw["executable"]) == ("riser_plant", "riser-twin") and "name" not in kw
+    assert (colcon_install / "riser_plant" / "lib" / "riser_plant" / "riser-twin").exists()
+    paper, params_file, overrides = kw["parameters"]
+    hil_kw = next(i for i in hil_items if "executable" in i.kwargs).kwargs
+    assert [paper, params_file.args, overrides.keys()] == [hil_kw["parameters"][0], hil_kw["parameters"][1].args,
+                                                            hil_kw["parameters"][2].keys()]
+    assert kw["prefix"].args == ("node_prefix",)
+    declared = lambda its: {a.args[0]: a.kwargs.get("default_value") for a in its if "executable" not in a.kwargs}  # noqa: E731
+    assert declared(items) == declared(hil_items)
+    from riser_plant.hil import NODES
+
+    assert [(name, extra) for name, _, extra in node_table()] == [(n, e) for n, (_, e) in NODES.items()]
 
 
 def test_parameters_are_read_at_start_and_later_changes_are_refused(tmp_path, ros_ctx):

@@ -1,0 +1,50 @@
+"""The check that a lockstep riser-hil run (three processes or composed) reproduces the headless run bit for bit."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from riser_core.outputs import read_trace
+from riser_core.params import load_params
+from riser_core.simulation import Scenario, run
+
+# the equality scenarios: id -> (riser-hil arguments, parameter files, --set items of the same scenario headless)
+EQUALITY_CASES = {
+    "adaptive_inverse_sd-1ms": (("--controller", "adaptive_inverse_sd", "--control-period", "0.001"), (),
+                                ("control.controller=adaptive_inverse_sd", "control.period=0.001")),
+    # the HIL scenario: adaptive_inverse_hil at 10 ms with the thruster limits (the installed file, by name)
+    "thruster.yaml-10ms": (("--params", "thruster.yaml", "--control-period", "0.01"), ("thruster.yaml",), ()),
+}
+COMMON_ARGS = ("--mode", "lockstep", "--duration", "3", "--set", "riser.d_a=2e5")
+LOCKSTEP_EQUALITY_ARGS = COMMON_ARGS + EQUALITY_CASES["adaptive_inverse_sd-1ms"][0]
+
+
+def assert_reproduces_headless(out: Path, case: str = "adaptive_inverse_sd-1ms") -> None:
+    """Every trace column, the field and every metric of the run in `out` equal `riser-sim run` of the same
+    scenario (EQUALITY_CASES[case] with COMMON_ARGS), exactly; time compared as ns stamps."""
+    _, files, sets = EQUALITY_CASES[case]
+    hil = read_trace(out / "trace.csv")  # written with %.17g: read back bit for bit
+    params = load_params(list(files), [*sets, "riser.d_a=2e5"])
+    headless = run(Scenario(params, 3.0))
+    assert float(np.max(np.abs(headless.column("tau")))) > 0.0  # the thruster did act
+    assert len(hil["t"]) == len(headless.trace) == 61
+    assert list(hil) == list(headless.columns)
+    # time: riser-hil's t is the row's header stamp, exact ns, over 1e9 (hil.assemble: ns / 1e9); the headless t
+    # is n dt. Both must name the same ns stamp, one row per 0.05 s output period
+    stamps = np.arange(61, dtype=np.int64) * 50_000_000
+    assert np.array_equal(hil["t"], stamps / 1e9)
+    assert np.array_equal(np.rint(headless.column("t") * 1e9).astype(np.int64), stamps)
+    for col in headless.columns[1:]:  # every other column: equal, not close
+        assert np.array_equal(hil[col], headless.column(col)), (col, np.max(np.abs(hil[col] - headless.column(col))))
+    field = np.load(out / "field.npz")
+    assert np.array_equal(field["p"], headless.field)
+    assert np.array_equal(field["t"], stamps / 1e9) and np.array_equal(field["s"], headless.s)
+    # every metric and every final estimate, exactly (summary.json floats round-trip by repr; NaN is null)
+    summary = json.loads((out / "summary.json").read_text())
+    expected = {key: None if isinstance(v, float) and np.isnan(v) else v for key, v in headless.metrics.as_dict().items()}
+    # the duration is a time too: riser-hil's is the last stamp (3.0), the headless one n dt (3.0000000000000004)
+    assert round(summary["metrics"].pop("duration") * 1e9) == round(expected.pop("duration") * 1e9) == stamps[-1]
+    assert summary["metrics"] == expected
+    assert (out / "vessel_offset.png").exists()
