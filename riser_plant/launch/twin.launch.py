@@ -2,11 +2,12 @@
 plant, backlash_actuator and controller (the same nodes, names, topics, QoS and parameters as hil.launch.py)
 with one executor.
 
-    ros2 launch riser_plant twin.launch.py [mode:=lockstep|realtime] [controller:=adaptive_inverse_sd]
-        [control_period:=0.001] [duration:=0.0] [params_file:=/path/to/extra.yaml]
+    ros2 launch riser_plant twin.launch.py [mode:=lockstep|realtime] [controller:=adaptive_inverse_hil]
+        [control_period:=0.01] [duration:=0.0] [params_file:=/path/to/extra.yaml]
         [node_prefix:="chrt -f 20"]
 
-The same arguments as hil.launch.py. The process loads the installed paper defaults and then `params_file`;
+The same arguments and defaults as hil.launch.py. The process loads the installed paper defaults and then
+`params_file` (default: the installed thruster.yaml, the HIL scenario);
 the launch arguments override hil.mode, control.controller, control.period and hil.duration; riser-twin sets
 the actuator's use_sim_time itself (riser_plant/twin.py, from riser-hil's NODES). The Node action has no
 `name`: a name would remap __node, i.e. rename all three nodes of the process.
@@ -21,18 +22,20 @@ from launch_ros.actions import Node
 
 ARGUMENTS = (  # launch argument -> (parameter, default): as hil.launch.py
     ("mode", "hil.mode", "lockstep"),
-    ("controller", "control.controller", "adaptive_inverse_sd"),
-    ("control_period", "control.period", "0.001"),
+    ("controller", "control.controller", "adaptive_inverse_hil"),
+    ("control_period", "control.period", "0.01"),
     ("duration", "hil.duration", "0.0"),
 )
 
 
 def generate_launch_description():
-    paper = os.path.join(get_package_share_directory("riser_plant"), "config", "paper.yaml")
+    config = os.path.join(get_package_share_directory("riser_plant"), "config")
+    paper, thruster = os.path.join(config, "paper.yaml"), os.path.join(config, "thruster.yaml")
     args = [DeclareLaunchArgument(name, default_value=default, description=f"sets {param}")
             for name, param, default in ARGUMENTS]
-    args.append(DeclareLaunchArgument("params_file", default_value=paper,
-                                      description="an extra ROS 2 parameter file loaded after paper.yaml"))
+    args.append(DeclareLaunchArgument("params_file", default_value=thruster,
+                                      description="an extra ROS 2 parameter file loaded after paper.yaml "
+                                                  "(default: thruster.yaml, the HIL scenario)"))
     args.append(DeclareLaunchArgument("node_prefix", default_value="",
                                       description="command prefix of the process, e.g. 'chrt -f 20' (SCHED_FIFO)"))
     overrides = {param: LaunchConfiguration(name) for name, param, _ in ARGUMENTS}
