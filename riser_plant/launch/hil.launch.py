@@ -13,13 +13,13 @@ priority 20, as `riser-hil --rt-priority 20` does (see README, real-time tuning)
 To replace the simulated actuator by a real thruster driver, start the driver instead of backlash_actuator:
 it only has to implement the /riser/command -> /riser/thrust contract (riser_msgs_py/contract.py).
 """
-import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+from riser_plant.launch_args import declare
+
 
 # (package, executable, node name, extra parameters): the graph riser-hil starts (riser_plant/hil.py: NODES)
 GRAPH = (
@@ -27,25 +27,9 @@ GRAPH = (
     ("riser_plant", "backlash_actuator", "backlash_actuator", {"use_sim_time": True}),
     ("riser_controller", "controller", "controller", {}),
 )
-ARGUMENTS = (  # launch argument -> (parameter, default)
-    ("mode", "hil.mode", "lockstep"),
-    ("controller", "control.controller", "adaptive_inverse_hil"),
-    ("control_period", "control.period", "0.01"),
-    ("duration", "hil.duration", "0.0"),
-)
-
-
 def generate_launch_description():
-    config = os.path.join(get_package_share_directory("riser_plant"), "config")
-    paper, thruster = os.path.join(config, "paper.yaml"), os.path.join(config, "thruster.yaml")
-    args = [DeclareLaunchArgument(name, default_value=default, description=f"sets {param}")
-            for name, param, default in ARGUMENTS]
-    args.append(DeclareLaunchArgument("params_file", default_value=thruster,
-                                      description="an extra ROS 2 parameter file loaded after paper.yaml "
-                                                  "(default: thruster.yaml, the HIL scenario)"))
-    args.append(DeclareLaunchArgument("node_prefix", default_value="",
-                                      description="command prefix of every node, e.g. 'chrt -f 20' (SCHED_FIFO)"))
-    overrides = {param: LaunchConfiguration(name) for name, param, _ in ARGUMENTS}
+    args, paper, overrides = declare(get_package_share_directory("riser_plant"),
+                                     "command prefix of every node, e.g. 'chrt -f 20' (SCHED_FIFO)")
     nodes = [
         Node(package=pkg, executable=exe, name=name, output="screen", prefix=LaunchConfiguration("node_prefix"),
              parameters=[paper, LaunchConfiguration("params_file"), overrides, extra])

@@ -12,33 +12,17 @@ the launch arguments override hil.mode, control.controller, control.period and h
 the actuator's use_sim_time itself (riser_plant/twin.py, from riser-hil's NODES). The Node action has no
 `name`: a name would remap __node, i.e. rename all three nodes of the process.
 """
-import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
-
-ARGUMENTS = (  # launch argument -> (parameter, default): as hil.launch.py
-    ("mode", "hil.mode", "lockstep"),
-    ("controller", "control.controller", "adaptive_inverse_hil"),
-    ("control_period", "control.period", "0.01"),
-    ("duration", "hil.duration", "0.0"),
-)
+from riser_plant.launch_args import declare
 
 
 def generate_launch_description():
-    config = os.path.join(get_package_share_directory("riser_plant"), "config")
-    paper, thruster = os.path.join(config, "paper.yaml"), os.path.join(config, "thruster.yaml")
-    args = [DeclareLaunchArgument(name, default_value=default, description=f"sets {param}")
-            for name, param, default in ARGUMENTS]
-    args.append(DeclareLaunchArgument("params_file", default_value=thruster,
-                                      description="an extra ROS 2 parameter file loaded after paper.yaml "
-                                                  "(default: thruster.yaml, the HIL scenario)"))
-    args.append(DeclareLaunchArgument("node_prefix", default_value="",
-                                      description="command prefix of the process, e.g. 'chrt -f 20' (SCHED_FIFO)"))
-    overrides = {param: LaunchConfiguration(name) for name, param, _ in ARGUMENTS}
+    args, paper, overrides = declare(get_package_share_directory("riser_plant"),
+                                     "command prefix of the process, e.g. 'chrt -f 20' (SCHED_FIFO)")
     twin = Node(package="riser_plant", executable="riser-twin", output="screen",
                 prefix=LaunchConfiguration("node_prefix"),
                 parameters=[paper, LaunchConfiguration("params_file"), overrides])
