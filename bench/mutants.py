@@ -129,14 +129,18 @@ MUTANTS = (
 )
 
 
-def apply(root: Path, m: Mutant) -> None:
-    path = root / m.file
-    text = path.read_text()
+def original_text(root: Path, m: Mutant) -> str:
+    """The file the mutant changes, checked to hold its original text exactly once."""
+    text = (root / m.file).read_text()
     count = text.count(m.old)
     if count != 1:
         raise SystemExit(f"mutant {m.name}: the original text occurs {count} times in {m.file} (must be once): "
                          f"update bench/mutants.py")
-    path.write_text(text.replace(m.old, m.new))
+    return text
+
+
+def apply(root: Path, m: Mutant) -> None:
+    (root / m.file).write_text(original_text(root, m).replace(m.old, m.new))
 
 
 def run_tests(root: Path) -> tuple[bool, str, float]:
@@ -181,9 +185,7 @@ def main() -> int:
             print(f"{m.name:32s} {m.area:9s} {m.what}")
         return 0
     for m in chosen:  # every original text must still be there, before spending minutes on runs
-        apply_check = (REPO / m.file).read_text().count(m.old)
-        if apply_check != 1:
-            raise SystemExit(f"mutant {m.name}: the original text occurs {apply_check} times in {m.file}")
+        original_text(REPO, m)
     _, failed, first, secs = trial(None)
     if failed:
         print(f"the unmutated tree fails its fast tests ({first}); fix that first", file=sys.stderr)

@@ -124,8 +124,8 @@ def test_editing_a_names_table_recompiles_the_kernels_that_use_it(tmp_path):
     slots, and the metrics read by name would come out swapped."""
     pkg = tmp_path / "riser_core"
     shutil.copytree(REPO / "src" / "riser_core", pkg, ignore=shutil.ignore_patterns("__pycache__"))
-    env = dict(os.environ, PYTHONPATH=str(tmp_path), NUMBA_CACHE_DIR="")
-    env.pop("NUMBA_CACHE_DIR")
+    env = dict(os.environ, PYTHONPATH=str(tmp_path))
+    env.pop("NUMBA_CACHE_DIR", None)  # numba's in-tree cache of the copy, where the test looks for it
 
     def metrics() -> dict:
         res = subprocess.run([sys.executable, "-c", _metrics_script()], env=env, capture_output=True, text=True,

@@ -259,20 +259,25 @@ def drain(executor, seconds: float = 0.3) -> None:
         executor.spin_once(timeout_sec=0.05)
 
 
+def run_label(params: dict, args: argparse.Namespace) -> str:
+    """The run's name in summary.json, the figures and the final line."""
+    return f"{params['control.controller']} ({args.mode})"
+
+
 def write_results(mon: Monitor, params: dict, args: argparse.Namespace, out: Path, wall: float,
-                  scheduling: dict) -> Result:
-    """trace.csv, summary.json (with the HIL timing and scheduling), field.npz and the figures."""
+                  scheduling: dict, startup: dict) -> Result:
+    """trace.csv, summary.json (with the HIL timing, scheduling and start-up), field.npz and the figures."""
     from riser_core.figures import run_figures
     from riser_core.layouts import TIMING
     from riser_core.outputs import write_outputs
 
     result = assemble(mon.rows, params, node_positions(params), wall)
-    label = f"{params['control.controller']} ({args.mode})"
+    label = run_label(params, args)
     timing = {name: v for name, v in (mon.rows.metrics or {}).items() if name in TIMING.names and name != "done"}
     write_outputs(result, out, label, {"hil": {"mode": args.mode, "launcher_wall_s": wall, "plant": timing,
                                                "scheduling": scheduling, "cpu_latency_qos": bool(args.cpu_latency_qos),
                                                "composed": bool(getattr(args, "composed", False)),
-                                               **startup_figures(mon)}})
+                                               **startup}})
     if not args.no_figures and len(result.trace) > 1:
         run_figures(result, out, label)
     return result
@@ -290,13 +295,12 @@ def startup_figures(mon: Monitor) -> dict:
                         "first_sample_s": (first - t0) if first is not None else nan}}
 
 
-def report(result: Result, mon: Monitor, args: argparse.Namespace, out: Path, wall: float) -> None:
+def report(result: Result, mon: Monitor, args: argparse.Namespace, out: Path, wall: float, startup: dict) -> None:
     m, lat = result.metrics, mon.rows.metrics or {}
-    label = f"{result.params['control.controller']} ({args.mode})"
-    print(f"{label}: {m.duration:g} s simulated in {wall:.1f} s wall ({m.duration / max(wall, 1e-9):.2f}x real time); "
+    print(f"{run_label(result.params, args)}: {m.duration:g} s simulated in {wall:.1f} s wall ({m.duration / max(wall, 1e-9):.2f}x real time); "
           f"p(w,end) = {m.final_p_tip:.3f} m, max |tau| = {m.max_abs_tau:.3e} N; late samples "
           f"{int(lat.get('late_samples', 0))}, latency p50 {1e3 * lat.get('latency_p50', np.nan):.3f} ms, "
-          f"p99 {1e3 * lat.get('latency_p99', np.nan):.3f} ms; start-up {startup_figures(mon)['startup_s']:.2f} s")
+          f"p99 {1e3 * lat.get('latency_p99', np.nan):.3f} ms; start-up {startup['startup_s']:.2f} s")
     print(f"results in {out}/ (trace.csv, summary.json, field.npz, params.yaml, logs/"
           f"{', *.png' if not args.no_figures else ''}){f'; bag in {args.record}' if args.record else ''}")
 
@@ -341,8 +345,9 @@ def _run_graph(args: argparse.Namespace, params: dict, out: Path, param_file: Pa
     if not mon.rows.plant:
         print("riser-hil: error: nothing was received from the plant", file=sys.stderr)
         return status or EXIT_FAILED
-    result = write_results(mon, params, args, out, wall, scheduling)
-    report(result, mon, args, out, wall)
+    startup = startup_figures(mon)  # once: summary.json and the final line report the same figure
+    result = write_results(mon, params, args, out, wall, scheduling, startup)
+    report(result, mon, args, out, wall, startup)
     if result.diverged_at is not None:
         print(f"riser-hil: error: the closed loop diverged at t = {result.diverged_at:.4g} s", file=sys.stderr)
         return EXIT_DIVERGED
