@@ -87,6 +87,7 @@ class PlantNode(Node):
         self.msg_slope = cv.slope_msg(0.0, 0)
         self.msg_shear = cv.shear_msg(0.0, self.EI, 0)
         self.started = False
+        self.pacing = False  # realtime: the wall clock runs once sample 0's thrust is in (on_thrust)
         self.finished = False
         self.start_wall = time.monotonic()
         self.k = 0  # current sample
@@ -151,8 +152,8 @@ class PlantNode(Node):
         self.start_timer.cancel()
         self.get_logger().info("graph connected: starting")
         self.publish_sample()
-        if self.mode == "lockstep":
-            self.resend_timer = self.create_timer(float(self.params["hil.resend_timeout"]), self.resend)
+        # lockstep: every overdue sample is re-sent; realtime: only sample 0, until the loop is closed
+        self.resend_timer = self.create_timer(float(self.params["hil.resend_timeout"]), self.resend)
 
     # ---- the loop ----
     @property
@@ -193,6 +194,12 @@ class PlantNode(Node):
             self.latency.add(time.monotonic() - sent)
         if self.latest_thrust is None or ns >= self.latest_thrust[0]:
             self.latest_thrust = (ns, tau)
+        if self.mode == "realtime" and self.started and not self.pacing and ns == 0:
+            # the loop is closed end to end: the wall clock starts now. Pacing from the first publication would
+            # count as late every sample of a slow discovery (DDS matches one side of a hop up to ~2.5 s after
+            # the other), which is start-up, not loop latency
+            self.pacing = True
+            self.start_wall = time.monotonic()
         if self.mode == "lockstep" and self.started and not self.finished and ns >= self.t_ns:
             self.tau = tau
             self.step()
@@ -200,14 +207,17 @@ class PlantNode(Node):
             self.flush_monitoring()  # realtime: this sample's loop is closed; the plant idles until its tick
 
     def resend(self) -> None:
-        """Lockstep: the thrust of the current sample is overdue; publish its sensors again."""
+        """Lockstep: the thrust of the current sample is overdue; publish its sensors again (realtime: sample 0's,
+        until the loop is closed and pacing starts)."""
+        if self.mode == "realtime" and self.pacing:
+            return
         if not self.finished and time.monotonic() - self.last_sent_wall > float(self.params["hil.resend_timeout"]):
             self.get_logger().warn(f"no thrust for t = {self.t_ns / 1e9:.6f} s yet: re-sending its sensors")
             self.publish_sample()
 
     def seconds_to_tick(self) -> float | None:
         """Realtime: wall seconds until the current sample's period ends (the next sample instant)."""
-        if self.mode != "realtime" or not self.started or self.finished:
+        if self.mode != "realtime" or not self.pacing or self.finished:
             return None
         return self.start_wall + (self.k + 1) * self.period / self.rtf - time.monotonic()
 
