@@ -1,0 +1,138 @@
+"""Node health on /diagnostics (diagnostic_msgs/DiagnosticArray), the ROS convention (OK/WARN/ERROR/STALE).
+
+Every node of the graph owns one `Diagnostics`: it counts events (rejected inputs, late samples, watchdog
+trips ...), keeps named values, and publishes one DiagnosticStatus for itself at a fixed *wall-time* period
+(default 1 Hz: a steady-clock timer, so it also ticks in lockstep, where the ROS clock is simulation time).
+The level is the worst one raised since the last publication or held by a condition still true (`hold`);
+a node that publishes nothing is seen as STALE by whoever reads /diagnostics (`health_line`).
+
+Message layout (also what `read_status` returns): status.name = "<node name>", hardware_id = what the node
+drives (e.g. "thruster@127.0.0.1:1502"), message = the worst event's text or "ok", values = every counter
+and value as KeyValue strings (counters as integers, floats with repr precision).
+"""
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+DIAGNOSTICS = "/diagnostics"
+DIAGNOSTICS_TYPE = "diagnostic_msgs/msg/DiagnosticArray"
+# Reliable with a short volatile history: a late monitor only needs the next report (one per second).
+QOS_DIAGNOSTICS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.VOLATILE)
+
+OK, WARN, ERROR, STALE = 0, 1, 2, 3
+LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR", STALE: "STALE"}
+
+
+def format_value(value: object) -> str:
+    """KeyValue text of a counter or value: ints as ints, floats with repr precision, others as str."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(value)
+    return str(value)
+
+
+def status_msg(name: str, hardware_id: str, level: int, message: str, values: Mapping[str, object]):
+    """One diagnostic_msgs/DiagnosticStatus."""
+    from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+
+    if level not in LEVEL_NAMES:
+        raise ValueError(f"diagnostic level must be one of {sorted(LEVEL_NAMES)}, got {level}")
+    return DiagnosticStatus(level=bytes([level]), name=name, message=message, hardware_id=hardware_id,
+                            values=[KeyValue(key=k, value=format_value(v)) for k, v in values.items()])
+
+
+def read_status(status) -> dict:
+    """A DiagnosticStatus (or a rosbags-decoded one) as {name, hardware_id, level, message, values}."""
+    level = status.level
+    level = level[0] if isinstance(level, (bytes, bytearray)) else int(level)
+    return {"name": status.name, "hardware_id": status.hardware_id, "level": level, "message": status.message,
+            "values": {kv.key: kv.value for kv in status.values}}
+
+
+class Diagnostics:
+    """Counters, values and a level for one node, published on /diagnostics every `period_s` of wall time.
+
+    count(key): add to a counter; set(key, v): a value (latest wins); raise_level(level, msg): the level of
+    the next report is at least this (then it falls back to the held level); hold(key, level, msg) / release(key):
+    a condition that keeps its level until released (e.g. "watchdog tripped"). `extra` is called at each
+    report for values computed on demand (rates, latencies)."""
+
+    def __init__(self, node, hardware_id: str = "", period_s: float = 1.0,
+                 extra: Callable[[], Mapping[str, object]] | None = None) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.clock import Clock, ClockType
+
+        self.node = node
+        self.name = node.get_name()
+        self.hardware_id = hardware_id
+        self.extra = extra
+        self.counters: dict[str, int] = {}
+        self.values: dict[str, object] = {}
+        self.held: dict[str, tuple[int, str]] = {}
+        self._event: tuple[int, str] = (OK, "ok")
+        self._array_type = DiagnosticArray
+        self.pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS, QOS_DIAGNOSTICS)
+        self.timer = node.create_timer(period_s, self.publish, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.published = 0
+
+    def count(self, key: str, n: int = 1) -> None:
+        self.counters[key] = self.counters.get(key, 0) + n
+
+    def set(self, key: str, value: object) -> None:
+        self.values[key] = value
+
+    def raise_level(self, level: int, message: str) -> None:
+        if level > self._event[0]:
+            self._event = (level, message)
+
+    def hold(self, key: str, level: int, message: str) -> None:
+        self.held[key] = (level, message)
+
+    def release(self, key: str) -> None:
+        self.held.pop(key, None)
+
+    def level(self) -> tuple[int, str]:
+        """The worst of the held conditions and the events since the last report."""
+        worst = self._event
+        for lvl, msg in self.held.values():
+            if lvl > worst[0]:
+                worst = (lvl, msg)
+        return worst
+
+    def status(self):
+        level, message = self.level()
+        values: dict[str, object] = dict(self.counters)
+        values.update(self.values)
+        if self.extra is not None:
+            values.update(self.extra())
+        return status_msg(self.name, self.hardware_id, level, message, values)
+
+    def publish(self) -> None:
+        msg = self._array_type()
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        msg.status = [self.status()]
+        self.pub.publish(msg)
+        self.published += 1
+        self._event = (OK, "ok")
+
+    def destroy(self) -> None:
+        self.node.destroy_timer(self.timer)
+        self.node.destroy_publisher(self.pub)
+
+
+def health_line(latest: Mapping[str, dict], expected: list[str]) -> str:
+    """One line for the end of a run: `name LEVEL (message)` for every expected node, STALE if it never
+    reported; `latest` maps node name -> read_status() of its last report."""
+    parts = []
+    for name in expected:
+        st = latest.get(name)
+        if st is None:
+            parts.append(f"{name} STALE (no report)")
+            continue
+        text = LEVEL_NAMES.get(st["level"], str(st["level"]))
+        parts.append(f"{name} {text}" + ("" if st["message"] in ("", "ok") else f" ({st['message']})"))
+    return "health: " + ", ".join(parts)
