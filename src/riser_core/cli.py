@@ -5,9 +5,11 @@
     riser-sim compare --duration S --out DIR [--params ...] [--set ...] [--no-figures]
     riser-sim params [--params ...] [--set ...]        print the resolved parameters as a ROS parameter file
     riser-sim controllers                              print the table of controllers (from the registry)
+    riser-sim gains [--controller NAME] [--params ...] [--set design.xi=...] [--objective bound|rate|margin]
+                    [--as-printed] [--json]            the paper's design conditions (32), (42)-(47), iota, (54)
 
 Errors are one line on stderr and exit status 2 (bad input) or 3 (the closed loop diverged; what was
-computed up to then is still written).
+computed up to then is still written). `gains` exits 1 when a design condition does not hold.
 """
 from __future__ import annotations
 
@@ -69,10 +71,33 @@ def build_parser() -> argparse.ArgumentParser:
     add_scenario_args(sub.add_parser("run", help="run one controller"), with_controller=True)
     add_scenario_args(sub.add_parser("compare", help="run every controller on the same scenario"), with_controller=False)
     sub.add_parser("controllers", help="print the table of controllers (markdown, from the registry)")
+    add_gains_args(sub.add_parser("gains", help="evaluate the paper's design conditions (32), (42)-(47), "
+                                  "the decay rate iota and the ultimate bound (54) for a controller's gains"))
     pp = sub.add_parser("params", help="print the resolved parameters (ROS 2 parameter-file format)")
     pp.add_argument("--params", action="append", default=[], metavar="FILE.yaml")
     pp.add_argument("--set", action="append", default=[], metavar="key=value")
     return parser
+
+
+def add_gains_args(p: argparse.ArgumentParser) -> None:
+    """`riser-sim gains` (design.py): the free constants are design.* parameters (0 = searched)."""
+    p.add_argument("--controller", help="adaptive_inverse | adaptive_inverse_sd | adaptive_inverse_hil "
+                                        "(default: control.controller of the parameters)")
+    p.add_argument("--params", action="append", default=[], metavar="FILE.yaml", help="parameter file(s)")
+    p.add_argument("--set", action="append", default=[], metavar="key=value",
+                   help="override one parameter, e.g. design.xi=1 design.nu5=19.7 (0 = search for it)")
+    p.add_argument("--objective", choices=("bound", "rate", "margin"), default="bound",
+                   help="what the search over the free constants optimises (default: the bound (54))")
+    p.add_argument("--as-printed", action="store_true", help="(44) and (54) exactly as printed (design.py I2, I3)")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+
+
+def cmd_gains(args: argparse.Namespace) -> int:
+    from .design import design_report, format_report, report_dict
+
+    rep = design_report(load_params(args.params, args.set), args.controller, args.objective, args.as_printed)
+    sys.stdout.write(json.dumps(report_dict(rep), indent=2) + "\n" if args.json else format_report(rep))
+    return 0 if rep.evaluation.all_hold else 1
 
 
 def resolve_params(args: argparse.Namespace, default_files: Sequence[str] = ()) -> Params:
@@ -188,6 +213,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         if args.command == "run":
             return cmd_run(args)
+        if args.command == "gains":
+            return cmd_gains(args)
         return cmd_compare(args)
     except RiserError as exc:
         print(f"riser-sim: error: {exc}", file=sys.stderr)

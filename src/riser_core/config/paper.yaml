@@ -135,6 +135,20 @@
       sigma: 1.0e-5
       tau_max: 3.0e+5   # [N]
       tau_min: -2.0e+5  # [N]
+    design:             # riser-sim gains: the free constants of the stability proof (Section III-B; design.py)
+      xi: 0.0           # xi (26) > 0; 0 = searched (with sigma and psi also searched, xi = 1 fixes the scale)
+      sigma: 0.0        # sigma (27)-(28) > 0; 0 = searched
+      psi: 0.0          # psi (29) > 0; 0 = searched
+      nu1: 0.0          # nu1 (37) > 0; 0 = searched
+      nu2: 0.0          # nu2 (40)
+      nu3: 0.0          # nu3 (40)
+      nu4: 0.0          # nu4 (41)
+      nu5: 0.0          # nu5 (41)
+      epsilon: 0.0      # lambda <= epsilon (Section III-A); 0 = the controller's lambda_max, else B/B_m
+      D: 0.0            # |d(t)| <= D [N] (Assumption 1); 0 = |mean| + sum |amplitudes| of disturbance.*
+      F: 0.0            # |f(s,t)| <= F [N/m] (Assumption 1); 0 = from current.* (0 for model none)
+      min_margin: 0.01  # search: every condition must hold by this fraction of its leading term (riser-sim gains
+      #                   --objective bound|rate|margin says what the search optimises)
     hil:                # the ROS 2 graph (riser_plant, riser_controller); ignored by riser-sim
       mode: lockstep    # lockstep: the plant waits for each thrust; realtime: paced by the wall clock
       duration: 0.0     # simulated seconds the plant runs; 0 = until stopped
