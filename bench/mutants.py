@@ -30,14 +30,14 @@ COPY = ("src", "riser_msgs_py", "riser_plant", "riser_controller", "tests", "bag
 FAST_TESTS = ("tests/test_laws.py", "tests/test_backlash.py", "tests/test_controllers.py", "tests/test_drivers.py",
               "tests/test_fd_validation.py", "tests/test_energy.py", "tests/test_loads.py", "tests/test_convert.py",
               "tests/test_metrics.py", "tests/test_thruster.py", "tests/test_hil_controller.py",
-              "tests/test_registry.py")
+              "tests/test_registry.py", "tests/test_gains.py")
 SLOW = "not boundscheck and not recompiles"  # the two subprocess-compiling registry tests
 
 
 @dataclass(frozen=True)
 class Mutant:
     name: str
-    area: str  # laws | actuator | stencil | loads | metrics | message
+    area: str  # laws | actuator | stencil | loads | metrics | design | message
     file: str
     old: str
     new: str
@@ -45,6 +45,7 @@ class Mutant:
 
 
 K, L, A, P = "src/riser_core/kernels.py", "src/riser_core/laws.py", "src/riser_core/actuator.py", "src/riser_core/plant.py"
+DS = "src/riser_core/design.py"
 CV = "riser_msgs_py/riser_msgs_py/convert.py"
 MUTANTS = (
     # ---- controller laws ----
@@ -120,6 +121,13 @@ MUTANTS = (
     Mutant("rms_abs", "metrics", K, "rms_sum += p[N] * p[N] * dt", "rms_sum += abs(p[N]) * dt",
            "RMS accumulates abs(p) instead of p^2"),
     Mutant("band_twice", "metrics", K, "if tip > band:", "if tip > 2.0 * band:", "settle time uses twice the band"),
+    # ---- design conditions (riser-sim gains) ----
+    Mutant("design_44_without_EI", "design", DS, "a44 - (q if as_printed else EI * q) / (2.0 * k.nu5),  # (44)",
+           "a44 - q / (2.0 * k.nu5),  # (44)", "(44) evaluated as printed (without EI) by default"),
+    Mutant("design_bound_without_iota", "design", DS, "denom = xi * plant.T * iota1 * (1.0 if as_printed else iota)",
+           "denom = xi * plant.T * iota1", "(54) without iota under the root (the printed typo) by default"),
+    Mutant("design_omega1_sign", "design", DS, "+ psi * rho / 2.0  # (45)", "- psi * rho / 2.0  # (45)",
+           "(45): sign of psi rho/2 in omega1 flipped"),
     # ---- messages ----
     Mutant("shear_force_unit", "message", CV, "msg.vector.y = float(EI * shear3)", "msg.vector.y = float(shear3)",
            "/riser/sensors/shear vector.y in 1/m^2 instead of N (EI p''')"),

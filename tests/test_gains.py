@@ -166,3 +166,16 @@ def test_unknown_objective_is_a_usage_error(capsys):
         cli.main(["gains", "--objective", "fastest"])
     err = capsys.readouterr().err
     assert exc.value.code == 2 and "invalid choice: 'fastest'" in err and err.count("\n") == 1
+
+
+def test_kappa3_window_by_hand_and_against_the_search():
+    # At the (32) limit r = w psi/xi -> 1 (the widest), b = EI/(2 k2) - r rho/2 = 7.5e6 - 250 = 7499750, E = EI/k2:
+    # kappa3 in [(T + 2 b r) -+ sqrt(2 b r (T + 2 b r - E r))]/E = [(3.1499950e8 -+ sqrt(4.4999e15))/1.5e7]
+    b, E, T = 7.5e6 - 250, 1.5e7, 3e8
+    centre, half = (T + 2 * b) / E, math.sqrt(2 * b * (T + 2 * b - E)) / E  # 20.99997 -+ 4.4721
+    lo, hi = design.kappa3_window(design.plant_from_params(load_params()), kappa2=1.0)
+    assert lo == pytest.approx(centre - half, rel=1e-3) and hi == pytest.approx(centre + half, rel=1e-3)
+    # the search over all eight constants (maximal smallest margin) agrees: just inside holds, just outside not
+    for kappa3, holds in ((hi - 0.2, True), (hi + 0.2, False)):
+        params = load_params(sets=[f"adaptive_inverse.kappa3={kappa3}", "design.min_margin=0"])
+        assert design.design_report(params, objective="margin").evaluation.all_hold is holds, kappa3

@@ -253,6 +253,26 @@ def evaluate(plant: Plant, gains: Gains, k: Constants, as_printed: bool = False)
                       bound)
 
 
+def kappa3_window(plant: Plant, kappa2: float, points: int = 4000) -> tuple[float, float] | None:
+    """The kappa3 for which (32), (42), (43), (44) (derived form) can hold together at this kappa2, at zero margin.
+
+    Per xi = 1 with r = w psi/xi, the best nu4 puts (43) at equality (nu4 = 2 b/|Delta|, b = EI/(2 kappa2) -
+    r rho/2, Delta = T - EI kappa3/kappa2) and the best nu5 puts (44) at equality (nu5 = |kappa3 - r|/kappa2);
+    (42) then reads (r/2)(E (2 kappa3 - r) - T) >= Delta^2/(4 b), E = EI/kappa2, a quadratic in kappa3:
+        E^2 kappa3^2 - 2 E (T + 2 b r) kappa3 + T^2 + 2 b r T + 2 b E r^2 <= 0,
+        kappa3 in [(T + 2 b r) -+ sqrt(2 b r (T + 2 b r - E r))]/E.
+    The window is the union over r in (0, min(rho, T, EI)/rho) ((32)); None if it is empty."""
+    E, T, rho = plant.EI / kappa2, plant.T, plant.rho
+    r = min(rho, T, plant.EI) / rho * np.linspace(1.0 / points, 1.0 - 1.0 / points, points)
+    b = E / 2.0 - r * rho / 2.0
+    disc = 2.0 * b * r * (T + 2.0 * b * r - E * r)
+    ok = (b > 0.0) & (disc >= 0.0)
+    if not np.any(ok):
+        return None
+    centre, half = (T + 2.0 * b[ok] * r[ok]) / E, np.sqrt(disc[ok]) / E
+    return float(np.min(centre - half)), float(np.max(centre + half))
+
+
 # ---- search over the free constants ----
 
 
@@ -547,6 +567,12 @@ def format_report(rep: Report) -> str:
                "NOT all conditions hold (" + ", ".join(c.label for c in ev.conditions if not c.holds)
                + "): Theorem 1 does not apply to this choice")
     lines.append(f"  => {verdict}")
+    if not rep.as_printed:
+        win = kappa3_window(p, gn.kappa2)
+        where = "empty" if win is None else f"[{_g(win[0])}, {_g(win[1])}]"
+        inside = win is not None and win[0] <= gn.kappa3 <= win[1]
+        lines.append(f"  kappa3 window of (32), (42)-(44) at kappa2 = {_g(gn.kappa2)} (zero margin): {where}; "
+                     f"kappa3 = {_g(gn.kappa3)} is {'inside' if inside else 'OUTSIDE'}")
     if rep.mapping.not_covered:
         lines.append(f"  not covered by the proof for '{rep.controller}':")
         lines.extend(f"    - {n}" for n in rep.mapping.not_covered)
@@ -570,4 +596,5 @@ def report_dict(rep: Report) -> dict:
         "all_hold": ev.all_hold, "vartheta": ev.vartheta, "iota1": ev.iota1, "iota2": ev.iota2,
         "iota3_terms": ev.iota3_terms, "iota3": ev.iota3, "iota": ev.iota, "chi_terms": ev.chi_terms, "chi": ev.chi,
         "bound_m": num(ev.bound), "not_covered": list(rep.mapping.not_covered),
+        "kappa3_window": None if rep.as_printed else kappa3_window(rep.plant, rep.mapping.gains.kappa2),
     }
