@@ -51,10 +51,11 @@ Scale: every condition and chi are linear in (xi, sigma, psi) at fixed nu_j, and
 invariant under scaling (xi, sigma, psi) together, so with all three free xi = 1 fixes the scale.
 
 Search (`search`): the free constants not given are found by scipy's differential evolution (seeded,
-deterministic) over log-scaled ranges, then polished by Nelder-Mead: minimise the bound (54) (objective "bound"),
-maximise iota ("rate") or maximise the smallest relative margin ("margin"), subject to every condition holding
-with relative margin >= min_margin (a margin is the condition's value over its leading positive term). If no
-point in the ranges satisfies them all, the result is the point of largest smallest margin, and says so.
+deterministic, vectorised over the population) over log-scaled ranges, then polished by Nelder-Mead: minimise
+the bound (54) (objective "bound"), maximise iota ("rate") or maximise the smallest relative margin ("margin"),
+subject to every condition holding with relative margin >= min_margin (a margin is the condition's value over
+its leading positive term). If no point in the ranges meets that, the result is the point of largest smallest
+margin, and says so. `kappa3_window` solves (32), (42)-(44) for the admissible kappa3 in closed form.
 """
 from __future__ import annotations
 
