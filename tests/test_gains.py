@@ -72,7 +72,7 @@ def test_hand_case_through_the_cli_json():
     assert min(out["iota3_terms"], key=out["iota3_terms"].get) == "2 omega2/(xi T)"
     assert out["chi"] == pytest.approx(HAND_CHI, rel=1e-9)
     assert out["bound_m"] == pytest.approx(HAND_BOUND, rel=1e-9)
-    assert out["all_hold"] is True
+    assert out["all_hold"] is True and out["bound_established"] is True
 
 
 def test_a_failing_condition_is_reported_and_exits_1(capsys):
@@ -84,6 +84,7 @@ def test_a_failing_condition_is_reported_and_exits_1(capsys):
     assert rows["(42)"].rstrip().endswith("NO") and "-7.35e+08" in rows["(42)"]
     assert rows["(44)"].rstrip().endswith("yes") and "1.62e+06" in rows["(44)"]
     assert "NOT all conditions hold ((42))" in text
+    assert "ultimate bound (54): not established" in text
 
 
 def test_as_printed_reads_44_without_EI_and_54_without_iota():
@@ -137,7 +138,7 @@ def test_thruster_gains_cannot_satisfy_the_conditions(capsys):
     assert failing & {"(32)", "(42)", "(43)", "(44)"}
     # (18') has no leakage (varsigma_lambda = 0) where (18) has the 1 of (49): no decay rate, no bound
     assert out["iota3_terms"]["varsigma_lambda (the 1 of (49))"] == 0.0
-    assert out["iota"] <= 0.0 and out["bound_m"] is None
+    assert out["iota"] <= 0.0 and out["bound_m"] is None and out["bound_established"] is False
     assert any(n.startswith("(18')") for n in out["not_covered"])
     # and by hand at one choice: nu4 = 1 makes (43) = 7.5e6 - 1.2e9/2 - 1e-3*500*1000/2 = -5.925e8
     params = load_params(["thruster.yaml"], [f"design.{n}={v}" for n, v in

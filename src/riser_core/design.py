@@ -563,7 +563,11 @@ def format_report(rep: Report) -> str:
     share = ", ".join(f"{n} {v / ev.chi:.1%}" for n, v in top) if ev.chi > 0 else "-"
     lines.append(f"  chi (48) = {_g(ev.chi)} (largest: {share})")
     form = "sqrt(2 w chi/(xi T iota1))  [as printed]" if rep.as_printed else "sqrt(2 w chi/(xi T iota1 iota))"
-    lines.append(f"  ultimate bound (54): lim |p(s,t)| <= {form} = {_g(ev.bound)} m")
+    if ev.all_hold and math.isfinite(ev.bound) and ev.iota > 0.0:
+        lines.append(f"  ultimate bound (54): lim |p(s,t)| <= {form} = {_g(ev.bound)} m")
+    else:
+        lines.append(f"  ultimate bound (54): not established (a condition fails or iota <= 0); "
+                     f"{form} would give {_g(ev.bound)} m")
     verdict = ("all conditions hold: Theorem 1 applies (continuous time)" if ev.all_hold else
                "NOT all conditions hold (" + ", ".join(c.label for c in ev.conditions if not c.holds)
                + "): Theorem 1 does not apply to this choice")
@@ -596,6 +600,7 @@ def report_dict(rep: Report) -> dict:
                         "margin": num(c.margin), "strict": c.strict, "holds": c.holds} for c in ev.conditions],
         "all_hold": ev.all_hold, "vartheta": ev.vartheta, "iota1": ev.iota1, "iota2": ev.iota2,
         "iota3_terms": ev.iota3_terms, "iota3": ev.iota3, "iota": ev.iota, "chi_terms": ev.chi_terms, "chi": ev.chi,
-        "bound_m": num(ev.bound), "not_covered": list(rep.mapping.not_covered),
+        "bound_m": num(ev.bound), "bound_established": ev.all_hold and math.isfinite(ev.bound) and ev.iota > 0.0,
+        "not_covered": list(rep.mapping.not_covered),
         "kappa3_window": None if rep.as_printed else kappa3_window(rep.plant, rep.mapping.gains.kappa2),
     }
