@@ -15,7 +15,7 @@ setup(
         ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
     ],
     # rosbag2/ reads and writes bags with these (no rosdep keys for them: pip, as in requirements.lock)
-    install_requires=["setuptools", "mcap", "rosbags", "PyYAML", "numpy"],
+    install_requires=["setuptools", "mcap", "rosbags", "PyYAML", "numpy", "pymodbus"],
     zip_safe=True,
     maintainer="riser-twin maintainers",
     maintainer_email="riser-twin@example.com",
@@ -33,6 +33,8 @@ setup(
             "recorder = riser_plant.recorder_node:main",
             "player = riser_plant.player_node:main",
             "riser-bag = riser_plant.bag_cli:main",
+            "modbus_thruster = riser_plant.modbus_thruster:main",
+            "riser-thruster-emulator = riser_plant.modbus_emulator:main",
         ],
     },
 )

@@ -144,6 +144,17 @@
       clock_period: 0.0         # /clock every this many simulated seconds; 0 = every sample
       watchdog_timeout: 0.5     # actuator: no command for this long (wall) -> zero thrust [s]
       autostart: true           # actuator: configure and activate itself at start
+    modbus:             # the Modbus TCP thruster drive (riser-thruster-emulator) and its driver node modbus_thruster
+      address: 127.0.0.1:1502   # HOST:PORT of the drive (README "Writing a thruster driver": the register map)
+      unit_id: 1                # Modbus unit (slave) id of the drive; the emulator answers this one (0: any)
+      connect_timeout: 2.0      # driver: configure fails if the drive does not answer within this [s]
+      io_timeout: 0.05          # driver: one Modbus request times out after this; the link is then down [s]
+      io_budget: 0.005          # driver: the longest a command waits for its exchange in the executor [s]
+      backoff_initial: 0.05     # driver: first reconnection delay, doubled after each failure [s]
+      backoff_max: 1.0          # driver: longest reconnection delay [s]
+      reconnect_timeout: 5.0    # driver: link down for this long -> lifecycle error, zero thrust [s]
+      drive_tick: 0.001         # drive: the thruster model advances every tick of wall time [s]
+      drive_timeout: 0.3        # drive: heartbeat unchanged for this long -> thruster stopped [s]
     output:
       period: 0.05      # trace and field sample period [s]
       band: 1.0         # settling band on |p(w,t)| [m]

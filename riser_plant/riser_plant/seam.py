@@ -1,0 +1,190 @@
+"""The actuator seam's logic in one place (contract.py): stamps, watchdog, refusal of non-finite commands.
+
+`SeamNode` is the lifecycle node every thruster driver of this project derives from (`backlash_actuator`, the
+simulated thruster; `modbus_thruster`, the Modbus TCP driver). A driver implements only the hardware side:
+
+    hw_configure() -> str | None   connect / build the model; an error text fails the configure transition
+    hw_cleanup()                   disconnect / drop the model
+    apply(gamma) -> float          command gamma [N] once, return the thrust delivered [N] (feedback)
+    stop()                         command zero thrust now (watchdog, on_error), the thruster stopped
+
+and the base does the rest the same way for all of them: one THRUST per COMMAND with the command's stamp; a
+re-sent or older stamp answered with the thrust in force without being applied; a NaN/inf command refused
+(counted on /diagnostics as `commands_refused`, answered with the thrust in force, its stamp not consumed,
+and it does not feed the watchdog); no command for hil.watchdog_timeout (wall) while active: `stop()` and a
+zero THRUST stamped with the node's clock, once per timeout, until commands resume. `accept(msg)` is the one
+hook a command passes before any of this (e.g. arbitration against stray publishers).
+"""
+from __future__ import annotations
+
+import math
+import time
+
+from geometry_msgs.msg import WrenchStamped
+from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
+
+from riser_core.errors import ConfigError
+from riser_msgs_py import contract as c
+from riser_msgs_py import convert as cv
+from riser_msgs_py.diagnostics import ERROR, WARN, Diagnostics
+from riser_msgs_py.node_utils import load_params, refuse_runtime_changes, startup
+
+
+class SeamNode(LifecycleNode):
+    """COMMAND in, THRUST out, with the contract's stamp, watchdog and refusal rules (module docstring)."""
+
+    def __init__(self, node_name: str, hardware_id: str = "", **kwargs) -> None:
+        super().__init__(node_name, **kwargs)
+        with startup(self):
+            self.params = load_params(self, "actuator parameters")
+            self.timeout = float(self.params["hil.watchdog_timeout"])
+            if not self.timeout > 0:
+                raise ConfigError(f"hil.watchdog_timeout must be > 0, got {self.params['hil.watchdog_timeout']}")
+            self.check_params()
+        refuse_runtime_changes(self)
+        self.diag = Diagnostics(self, hardware_id or self.hardware_id())
+        self.pub = None
+        self.sub = None
+        self.watchdog = None
+        self.last_command_wall = 0.0
+        self.last_stamp = -1  # the newest stamp applied [ns]
+        self.last_tau = 0.0  # the thrust in force [N]: the answer to re-sent, stale and refused commands
+        self.tripped = False
+        self.commands = 0
+        self.refused = 0
+        self._last_refusal_log = -math.inf
+
+    # ---- the hardware side (drivers override these) ----
+    def check_params(self) -> None:
+        """Validate the driver's own parameters at start (raise ConfigError: exit 2)."""
+
+    def hardware_id(self) -> str:
+        return ""
+
+    def hw_configure(self) -> str | None:
+        return None
+
+    def hw_cleanup(self) -> None:
+        pass
+
+    def apply(self, gamma: float) -> float:
+        raise NotImplementedError
+
+    def stop(self) -> None:
+        pass
+
+    def accept(self, msg: WrenchStamped) -> bool:
+        """The hook every command passes first (arbitration); True = handle it."""
+        return True
+
+    # ---- lifecycle ----
+    def on_configure(self, state: State) -> TransitionCallbackReturn:
+        error = self.hw_configure()
+        if error:
+            self.get_logger().error(f"configure failed: {error}")
+            self.diag.raise_level(ERROR, f"configure failed: {error}")
+            return TransitionCallbackReturn.FAILURE
+        self.pub = self.create_lifecycle_publisher(WrenchStamped, c.THRUST, c.QOS_CONTROL)
+        self.msg = cv.wrench_msg(0.0, 0)  # reused: publish serialises it
+        self.sub = self.create_subscription(WrenchStamped, c.COMMAND, self.on_command, c.QOS_CONTROL)
+        self.last_stamp, self.last_tau = -1, 0.0
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: State) -> TransitionCallbackReturn:
+        self.last_command_wall = time.monotonic()
+        self.tripped = False
+        self.watchdog = self.create_timer(min(0.05, self.timeout / 4), self.check_watchdog)
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: State) -> TransitionCallbackReturn:
+        self._drop_watchdog()
+        self.stop()  # an inactive driver does not leave the thruster running
+        self.last_tau = 0.0
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: State) -> TransitionCallbackReturn:
+        self._release()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: State) -> TransitionCallbackReturn:
+        self._drop_watchdog()
+        self.stop()
+        self._release()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_error(self, state: State) -> TransitionCallbackReturn:
+        self.get_logger().error("error: commanding zero thrust")
+        self.diag.raise_level(ERROR, "lifecycle error: zero thrust")
+        self.diag.count("errors")
+        self.stop_thrust()
+        self._drop_watchdog()
+        self._release()
+        return TransitionCallbackReturn.SUCCESS  # back to unconfigured: configure again once the cause is fixed
+
+    def _drop_watchdog(self) -> None:
+        if self.watchdog is not None:
+            self.destroy_timer(self.watchdog)
+            self.watchdog = None
+
+    def _release(self) -> None:
+        if self.sub is not None:
+            self.destroy_subscription(self.sub)
+        if self.pub is not None:
+            self.destroy_lifecycle_publisher(self.pub)
+        self.sub = self.pub = None
+        self.hw_cleanup()
+
+    # ---- the seam ----
+    @property
+    def active(self) -> bool:
+        return self.watchdog is not None
+
+    def on_command(self, msg: WrenchStamped) -> None:
+        if not self.active or self.pub is None or not self.accept(msg):
+            return
+        ns, gamma = cv.read_wrench(msg)
+        if not math.isfinite(gamma):  # refused: not applied, stamp not consumed, no watchdog feed
+            self.refuse(ns, gamma)
+            self.pub.publish(cv.set_wrench(self.msg, self.last_tau, ns))
+            return
+        self.last_command_wall = time.monotonic()
+        if self.tripped:
+            self.tripped = False
+            self.diag.release("watchdog")
+            self.get_logger().info("commands resumed")
+        if ns > self.last_stamp:  # a new command: applied once; a re-sent (or stale) one: answered again
+            self.last_tau = self.apply(gamma)
+            self.last_stamp = ns
+            self.commands += 1
+            self.diag.count("commands")
+        else:
+            self.diag.count("commands_repeated")
+        self.pub.publish(cv.set_wrench(self.msg, self.last_tau, ns))
+
+    def refuse(self, ns: int, gamma: float) -> None:
+        self.refused += 1
+        self.diag.count("commands_refused")
+        self.diag.raise_level(WARN, f"refused a non-finite command ({gamma})")
+        now = time.monotonic()
+        if now - self._last_refusal_log >= 1.0:  # one line per second at most, the count is on /diagnostics
+            self._last_refusal_log = now
+            self.get_logger().warn(f"refused command {gamma} at stamp {ns} ns: thrust must be finite "
+                                   f"({self.refused} refused so far); answering the thrust in force")
+
+    def stop_thrust(self) -> None:
+        """Zero thrust now, and a zero THRUST stamped with this node's clock."""
+        self.stop()
+        self.last_tau = 0.0
+        if self.pub is not None and self.active:
+            self.pub.publish(cv.wrench_msg(0.0, self.get_clock().now().nanoseconds))
+
+    def check_watchdog(self) -> None:
+        if time.monotonic() - self.last_command_wall <= self.timeout:
+            return
+        if not self.tripped:
+            self.tripped = True
+            self.diag.count("watchdog_trips")
+            self.diag.hold("watchdog", WARN, f"no command for {self.timeout:g} s: zero thrust")
+            self.get_logger().warn(f"watchdog: no command for {self.timeout:g} s, zero thrust")
+        self.stop_thrust()
+        self.last_command_wall = time.monotonic()  # one zero-thrust message per timeout period
