@@ -3,6 +3,7 @@
     riser-hil --mode lockstep|realtime --duration S --out DIR [--controller NAME] [--control-period S]
               [--params FILE.yaml ...] [--set key=value ...] [--rtf X] [--output-period S] [--no-figures]
               [--record BAG] [--rt-priority N] [--cpu-latency-qos]
+              [--actuator backlash|modbus [--modbus-address HOST:PORT]]
 
 (there is no `ros2 launch` on PyPI; `launch/hil.launch.py` starts the same graph on a full ROS 2 install).
 It resolves the parameters as `riser-sim run` does, on top of thruster.yaml (adaptive_inverse_hil at 10 ms
@@ -34,6 +35,7 @@ from riser_core.cli import (EXIT_BAD_INPUT, EXIT_DIVERGED, HIL_DEFAULT_PARAMS, E
 from riser_core.errors import RiserError
 from riser_core.params import merge, to_ros_yaml
 from riser_core.simulation import Result, Scenario
+from riser_plant import hil_modbus
 from riser_plant.assemble import Rows, assemble
 from riser_plant.rt_tuning import CpuLatencyRequest, check_fifo, fifo_preexec, scheduling_of
 
@@ -58,6 +60,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--composed", action="store_true",
                    help="run plant, actuator and controller composed in one process (riser-twin, one executor)")
     add_scenario_args(p, with_controller=True, hil=True)
+    hil_modbus.add_args(p)  # --actuator backlash|modbus, --modbus-address
     return p
 
 
@@ -163,6 +166,7 @@ def run_hil(args: argparse.Namespace) -> int:
     if args.rtf is not None:
         hil["hil.real_time_factor"] = args.rtf
     params = merge(params, hil, "riser-hil")
+    params = hil_modbus.check_args(args, params)
     if float(params["control.period"]) == 0.0:
         raise RiserError("riser-hil needs --control-period > 0 (the sensor sample period of the graph), e.g. 0.001")
     scenario = Scenario(params, args.duration)  # validates everything (stability, periods, controller) first
@@ -192,7 +196,10 @@ def start_nodes(args: argparse.Namespace, out: Path, param_file: Path, env: dict
         children.start("twin", twin_command(param_file), env, fifo_preexec(args.rt_priority))
         (out / "logs" / "pids.json").write_text(json.dumps(children.pids) + "\n")
         return children
-    for name, (module, extra) in NODES.items():
+    nodes = NODES
+    if getattr(args, "actuator", "backlash") == "modbus":  # the drive (emulator) first, then modbus_thruster
+        nodes = hil_modbus.driver_nodes(args, NODES, children, out, param_file, env)
+    for name, (module, extra) in nodes.items():
         cmd = [sys.executable, "-m", module, "--ros-args", "--params-file", str(param_file), "-r", f"__node:={name}"]
         for key, value in extra.items():
             cmd += ["-p", f"{key}:={str(value).lower() if isinstance(value, bool) else value}"]
@@ -277,6 +284,7 @@ def write_results(mon: Monitor, params: dict, args: argparse.Namespace, out: Pat
     write_outputs(result, out, label, {"hil": {"mode": args.mode, "launcher_wall_s": wall, "plant": timing,
                                                "scheduling": scheduling, "cpu_latency_qos": bool(args.cpu_latency_qos),
                                                "composed": bool(getattr(args, "composed", False)),
+                                               "actuator": getattr(args, "actuator", "backlash"),
                                                **startup}})
     if not args.no_figures and len(result.trace) > 1:
         run_figures(result, out, label)

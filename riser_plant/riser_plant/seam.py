@@ -87,7 +87,6 @@ class SeamNode(LifecycleNode):
         self.pub = self.create_lifecycle_publisher(WrenchStamped, c.THRUST, c.QOS_CONTROL)
         self.msg = cv.wrench_msg(0.0, 0)  # reused: publish serialises it
         self.sub = self.create_subscription(WrenchStamped, c.COMMAND, self.on_command, c.QOS_CONTROL)
-        self.last_stamp, self.last_tau = -1, 0.0
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: State) -> TransitionCallbackReturn:
