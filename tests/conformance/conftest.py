@@ -1,0 +1,46 @@
+"""The conformance suite's implementations: every test of test_seam.py runs against each (module docstring of
+seam_harness.py: how to add a third-party driver with RISER_SEAM_DRIVER and RISER_SEAM_NODE)."""
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from seam_harness import DOMAINS, Implementation, Probe, close_all, seam_env, suite_params  # noqa: E402
+
+IMPLEMENTATIONS = ["backlash_actuator", "modbus_thruster"]
+if os.environ.get("RISER_SEAM_DRIVER"):
+    if not os.environ.get("RISER_SEAM_NODE"):
+        raise pytest.UsageError("RISER_SEAM_DRIVER is set: set RISER_SEAM_NODE to its node name too")
+    IMPLEMENTATIONS.append("third_party")
+
+
+@pytest.fixture(scope="module", params=IMPLEMENTATIONS)
+def seam(request, tmp_path_factory):
+    """One implementation as real processes (unconfigured: hil.autostart = false) and the suite's probe."""
+    from riser_core.params import to_ros_yaml
+
+    name = request.param
+    tmp = tmp_path_factory.mktemp(name)
+    env = seam_env(tmp, DOMAINS[name])
+    params_file = tmp / "params.yaml"
+    params_file.write_text(to_ros_yaml(suite_params()))
+    impl = Implementation(name, os.environ["RISER_SEAM_NODE"] if name == "third_party" else name)
+    probe = None
+    saved = {k: os.environ.get(k) for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOG_DIR", "ROS_DOMAIN_ID")}
+    os.environ.update({k: env[k] for k in saved})  # the probe's participant: loopback, its own domain
+    try:
+        impl.start(tmp, env, params_file)
+        probe = Probe(impl, DOMAINS[name])
+        yield probe
+    finally:
+        close_all(probe, impl)
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v

@@ -1,0 +1,207 @@
+"""The conformance suite's harness: one actuator implementation as real processes, and a probe node that
+commands it on /riser/command, reads /riser/thrust and /diagnostics and drives its lifecycle services.
+
+Implementations: `backlash_actuator`, `modbus_thruster` (with a riser-thruster-emulator process), and a
+third-party driver named by two environment variables:
+
+    RISER_SEAM_DRIVER="my_driver --ros-args --params-file {params}"   the command that starts it ({params}:
+                                                                       the suite's ROS parameter file)
+    RISER_SEAM_NODE=my_driver                                          its node name (lifecycle services)
+
+The suite's parameters: paper.yaml with hil.watchdog_timeout = WATCHDOG, hil.autostart = false (the suite
+drives the lifecycle), and a drive-side timeout equal to the watchdog.
+"""
+from __future__ import annotations
+
+import os
+import shlex
+import signal
+import subprocess
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from helpers import params_with
+from rosutil import start, stop, wait_for
+from riser_core.params import load_params, merge, to_ros_yaml
+
+WATCHDOG = 0.6  # [s] hil.watchdog_timeout (and modbus.drive_timeout) of the suite
+RECONNECT = 2.0  # [s] modbus.reconnect_timeout of the suite
+B = 3.0e6  # paper.yaml's true backlash crossing [N] (backlash.varrho = 1, no thruster limits)
+DOMAINS = {"backlash_actuator": 140, "modbus_thruster": 141, "third_party": 142}
+
+
+def suite_params(**extra) -> dict:
+    return merge(params_with(), {"hil.watchdog_timeout": WATCHDOG, "hil.autostart": False,
+                                 "modbus.drive_timeout": WATCHDOG, "modbus.reconnect_timeout": RECONNECT,
+                                 "modbus.backoff_max": 0.2, **extra}, "conformance suite")
+
+
+def seam_env(tmp: Path, domain: int) -> dict:
+    env = dict(os.environ)
+    env.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_LOG_DIR=str(tmp / "roslog"))
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    return env
+
+
+def start_emulator(params_file: Path, env: dict, log: Path, port: int = 0) -> tuple[subprocess.Popen, int]:
+    """A riser-thruster-emulator process and the port it listens on."""
+    from riser_plant.hil_modbus import emulator_command, wait_listening
+
+    proc = start(emulator_command(params_file, port), env, log)
+    address = wait_listening(log, proc, timeout=60)
+    return proc, int(address.rpartition(":")[2])
+
+
+@dataclass
+class Implementation:
+    """How to start one implementation, and (for a driver with hardware) how to break and repair it."""
+
+    name: str
+    node_name: str
+    procs: list = field(default_factory=list)
+    emulator: subprocess.Popen | None = None
+    port: int = 0
+
+    def start(self, tmp: Path, env: dict, params_file: Path) -> None:
+        if self.name == "backlash_actuator":
+            cmd = [sys.executable, "-m", "riser_plant.actuator_node", "--ros-args", "--params-file", str(params_file)]
+        elif self.name == "modbus_thruster":
+            self.emulator, self.port = start_emulator(params_file, env, tmp / "emulator.log")
+            self.procs.append(self.emulator)
+            params_file.write_text(to_ros_yaml(merge(load_params([params_file]),
+                                                     {"modbus.address": f"127.0.0.1:{self.port}"}, "suite")))
+            cmd = [sys.executable, "-m", "riser_plant.modbus_thruster", "--ros-args", "--params-file", str(params_file)]
+        else:
+            cmd = shlex.split(os.environ["RISER_SEAM_DRIVER"].format(params=params_file))
+        self.procs.append(start(cmd, env, tmp / f"{self.name}.log"))
+        self.tmp, self.env, self.params_file = tmp, env, params_file
+
+    @property
+    def breakable(self) -> bool:
+        return self.name == "modbus_thruster"
+
+    def break_hardware(self) -> None:
+        """The drive dies (SIGKILL by PID)."""
+        assert self.emulator is not None
+        self.emulator.send_signal(signal.SIGKILL)
+        self.emulator.wait(timeout=10)
+
+    def repair_hardware(self) -> None:
+        """A new drive on the same port."""
+        self.emulator, _ = start_emulator(self.params_file, self.env, self.tmp / "emulator2.log", self.port)
+        self.procs.append(self.emulator)
+
+
+class Probe:
+    """The suite's ROS side: COMMAND publisher, THRUST and /diagnostics subscriber, lifecycle clients."""
+
+    def __init__(self, impl: Implementation, domain: int) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import WrenchStamped
+        from lifecycle_msgs.srv import ChangeState, GetState
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+
+        from riser_msgs_py import contract as c
+        from riser_msgs_py import convert as cv
+        from riser_msgs_py.diagnostics import DIAGNOSTICS, QOS_DIAGNOSTICS, read_status
+
+        self.impl, self.cv, self.c = impl, cv, c
+        self.ctx = Context()
+        rclpy.init(context=self.ctx, domain_id=domain)
+        self.node = Node("seam_probe", context=self.ctx)
+        self.thrust: list[tuple[int, float]] = []
+        self.diag: list[dict] = []
+        self.sent: set[int] = set()
+        self.ms = 0
+        self.node.create_subscription(WrenchStamped, c.THRUST, lambda m: self.thrust.append(cv.read_wrench(m)),
+                                      c.QOS_CONTROL)
+        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS, self._on_diag, QOS_DIAGNOSTICS)
+        self._read_status = read_status
+        self.pub = self.node.create_publisher(WrenchStamped, c.COMMAND, c.QOS_CONTROL)
+        self.change = self.node.create_client(ChangeState, f"/{impl.node_name}/change_state")
+        self.get = self.node.create_client(GetState, f"/{impl.node_name}/get_state")
+        self.ChangeState, self.GetState = ChangeState, GetState
+        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.ex.add_node(self.node)
+
+    def _on_diag(self, msg) -> None:
+        for st in msg.status:
+            if st.name == self.impl.node_name:
+                self.diag.append(self._read_status(st))
+
+    def spin(self) -> None:
+        self.ex.spin_once(timeout_sec=0.02)
+
+    def wait(self, predicate, timeout: float = 30.0) -> bool:
+        return wait_for(predicate, timeout, self.spin)
+
+    def close(self) -> None:
+        import rclpy
+
+        self.ex.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.ctx)
+
+    # ---- lifecycle ----
+    def state(self) -> str:
+        assert self.wait(lambda: self.get.service_is_ready(), 60), f"no /{self.impl.node_name}/get_state service"
+        fut = self.get.call_async(self.GetState.Request())
+        assert self.wait(fut.done, 30)
+        return fut.result().current_state.label
+
+    def transition(self, tid: int) -> bool:
+        assert self.wait(lambda: self.change.service_is_ready(), 60), f"no /{self.impl.node_name}/change_state"
+        fut = self.change.call_async(self.ChangeState.Request(transition=self._transition(tid)))
+        assert self.wait(fut.done, 30), f"transition {tid}: no answer"
+        return bool(fut.result().success)
+
+    @staticmethod
+    def _transition(tid: int):
+        from lifecycle_msgs.msg import Transition
+
+        return Transition(id=tid)
+
+    # ---- the seam ----
+    def stamp(self) -> int:
+        """A new stamp [ns], later than every one sent before (k ms: far below any clock stamp, ~1.7e18)."""
+        self.ms += 1
+        return self.ms * 1_000_000
+
+    def connected(self) -> bool:
+        return self.pub.get_subscription_count() > 0 and self.node.count_publishers(self.c.THRUST) > 0
+
+    def send(self, gamma: float, ns: int) -> int:
+        """Publish one command; returns the index of the first THRUST that can answer it."""
+        at = len(self.thrust)
+        self.sent.add(ns)
+        self.pub.publish(self.cv.wrench_msg(gamma, ns))
+        return at
+
+    def command(self, gamma: float, ns: int | None = None, timeout: float = 20.0) -> tuple[int, float]:
+        """Send a command and wait for its answer (the first THRUST with its stamp after now)."""
+        ns = self.stamp() if ns is None else ns
+        at = self.send(gamma, ns)
+        assert self.wait(lambda: any(t[0] == ns for t in self.thrust[at:]), timeout), \
+            f"no THRUST answered the command stamped {ns} ns (gamma = {gamma})"
+        return next(t for t in self.thrust[at:] if t[0] == ns)
+
+    def is_watchdog(self, msg: tuple[int, float]) -> bool:
+        """A THRUST that answers no command: stamped by the driver's clock."""
+        return msg[0] not in self.sent
+
+    def fresh(self) -> None:
+        """Wait for the watchdog's zero: the thruster is stopped, its play starts again from zero."""
+        at = len(self.thrust)
+        assert self.wait(lambda: any(self.is_watchdog(t) for t in self.thrust[at:]), 20 * WATCHDOG + 20), \
+            f"no watchdog zero within {20 * WATCHDOG + 20:g} s of silence"
+
+
+
+def close_all(probe: Probe | None, impl: Implementation) -> None:
+    if probe is not None:
+        probe.close()
+    stop(*impl.procs)
