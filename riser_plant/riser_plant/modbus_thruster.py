@@ -38,6 +38,7 @@ class ModbusThrusterNode(SeamNode):
         self.seq = 0
         self.overruns = 0
         self.zero_while_down = 0
+        self.link_was_up = True
         super().__init__(node_name, **kwargs)
         self.diag.extra = self.diag_values
         if self.params["hil.autostart"]:
@@ -63,7 +64,7 @@ class ModbusThrusterNode(SeamNode):
         error = link.open()
         if error:
             return error
-        self.link = link
+        self.link, self.link_was_up = link, True
         self.monitor = self.create_timer(0.05, self.check_link)
         self.diag.release("link")
         self.get_logger().info(f"configured: drive at {self.settings.host}:{self.settings.port} unit "
@@ -93,6 +94,14 @@ class ModbusThrusterNode(SeamNode):
         link = self.link
         if link is None:
             return
+        if link.up != self.link_was_up:
+            self.link_was_up = link.up
+            where = f"{self.settings.host}:{self.settings.port}"
+            if link.up:
+                self.get_logger().info(f"link to {where} up again (reconnect {link.reconnects})")
+            else:
+                self.get_logger().warn(f"link to {where} down ({link.last_error}): zero thrust reported, "
+                                       f"reconnecting with backoff")
         if link.up:
             self.diag.release("link")
         else:

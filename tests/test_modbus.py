@@ -1,0 +1,204 @@
+"""The Modbus TCP thruster with the real parts: riser-thruster-emulator's register map read back with a
+pymodbus client, riser-hil --actuator modbus against backlash_actuator (realtime, 100 Hz, thruster.yaml),
+and the drive killed (SIGKILL) and restarted in the middle of a run. The seam itself: tests/conformance."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rosutil import pid_alive, start, stop, wait_for
+from riser_core.outputs import read_trace
+from riser_core.params import merge, to_ros_yaml
+from riser_plant import modbus_map as mm
+
+HIL = [sys.executable, "-m", "riser_plant.hil"]
+EMULATOR = [sys.executable, "-m", "riser_plant.modbus_emulator"]
+
+
+def env_for(tmp: Path, domain: int) -> dict:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               ROS_LOG_DIR=str(tmp / "roslog"))
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    return env
+
+
+def emulator(tmp: Path, *args: str, port: int = 0, name: str = "emulator") -> tuple[subprocess.Popen, int]:
+    from riser_plant.hil_modbus import wait_listening
+
+    log = tmp / f"{name}.log"
+    proc = start(EMULATOR + ["--host", "127.0.0.1", "--port", str(port), *args], dict(os.environ), log)
+    return proc, int(wait_listening(log, proc, 60).rpartition(":")[2])
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--port", "70000"], "--port must be in 0-65535"),
+    (["--port", "0", "--set", "modbus.drive_tick=0"], "modbus.drive_tick must be in (0, 0.1] s"),
+    (["--port", "0", "--set", "modbus.drive_timeout=0.0005"], "modbus.drive_timeout must be > modbus.drive_tick"),
+    (["--port", "0", "--set", "backlash.B=-1"], "backlash: varrho must be > 0 and B >= 0"),
+    (["--port", "0", "--set", "modbus.unit_id=300"], "modbus.unit_id must be in 0-247"),
+])
+def test_the_emulator_refuses_bad_input_in_one_line(args, needle, capsys):
+    from riser_plant.modbus_emulator import main
+
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert needle in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_a_busy_port_is_one_line_and_exit_2(tmp_path, capsys):
+    from riser_plant.modbus_emulator import main
+
+    proc, port = emulator(tmp_path)
+    try:
+        assert main(["--port", str(port)]) == 2
+        err = capsys.readouterr().err
+        assert f"cannot listen on 127.0.0.1:{port}" in err and len(err.strip().splitlines()) == 1, err
+    finally:
+        stop(proc)
+
+
+def test_register_map_backlash_heartbeat_timeout_and_read_only_feedback(tmp_path):
+    """The drive as a Modbus client sees it: the play (4) of paper.yaml (B = 3e6 N) in FEEDBACK, the
+    acknowledged heartbeat, a stopped thruster once the heartbeat stops, and the read-only registers."""
+    from pymodbus.client import ModbusTcpClient
+
+    proc, port = emulator(tmp_path, "--set", "modbus.drive_timeout=0.2")
+    client = ModbusTcpClient("127.0.0.1", port=port, timeout=5)
+    assert client.connect()
+
+    def feedback() -> list[int]:
+        return client.read_holding_registers(mm.FEEDBACK, count=7, device_id=1).registers
+
+    def exchange(gamma: float, hb: int, control: int = mm.CONTROL_ENABLE) -> list[int]:
+        """Write a set-point, wait until a drive tick has taken it in (HEARTBEAT_ACK), read the feedback."""
+        client.write_registers(mm.SETPOINT, [*mm.float_to_regs(gamma), hb, control], device_id=1)
+        assert wait_for(lambda: feedback()[mm.HEARTBEAT_ACK - mm.FEEDBACK] == hb, 10)
+        return feedback()
+
+    try:
+        regs = feedback()
+        assert regs[mm.DRIVE_TIMEOUT_MS - mm.FEEDBACK] == 200 and regs[mm.TICK_US - mm.FEEDBACK] == 1000
+        assert not regs[mm.STATUS - mm.FEEDBACK] & mm.STATUS_RUNNING  # no heartbeat yet: stopped
+        got = []
+        for hb, gamma in enumerate((2.0e6, 4.0e6, 5.0e6, 0.0, -4.5e6), start=1):
+            regs = exchange(gamma, hb)
+            got.append(mm.regs_to_float(regs[0:2]))
+            assert regs[mm.STATUS - mm.FEEDBACK] & mm.STATUS_RUNNING
+        assert got == [0.0, 1.0e6, 2.0e6, 2.0e6, -1.5e6]  # clamp(prev, gamma - B, gamma + B)
+        # ENABLE clear: stopped, play reset
+        regs = exchange(4.0e6, 6, control=0)
+        assert mm.regs_to_float(regs[0:2]) == 0.0 and not regs[mm.STATUS - mm.FEEDBACK] & mm.STATUS_RUNNING
+        assert mm.regs_to_float(exchange(4.0e6, 7)[0:2]) == 1.0e6
+        # the heartbeat stops: the drive stops the thruster by itself and counts the timeout
+        assert wait_for(lambda: bool(feedback()[mm.STATUS - mm.FEEDBACK] & mm.STATUS_HEARTBEAT_LOST), 30)
+        regs = feedback()
+        assert mm.regs_to_float(regs[0:2]) == 0.0 and regs[mm.TIMEOUTS - mm.FEEDBACK] == 1
+        assert mm.regs_to_float(exchange(2.0e6, 8)[0:2]) == 0.0  # running again, from rest (1e6 would hold 1e6)
+        # feedback is read-only; 4-9 do not exist
+        assert client.write_registers(mm.FEEDBACK, [1, 2], device_id=1).isError()
+        assert client.read_holding_registers(5, count=1, device_id=1).isError()
+    finally:
+        client.close()
+        stop(proc)
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--actuator", "modbus", "--mode", "lockstep"], "--actuator modbus needs --mode realtime"),
+    (["--actuator", "modbus", "--mode", "realtime", "--modbus-address", "localhost"], "--modbus-address: a Modbus"),
+    (["--mode", "realtime", "--modbus-address", "127.0.0.1:1502"], "--modbus-address needs --actuator modbus"),
+    (["--actuator", "modbus", "--mode", "realtime", "--composed"], "--actuator modbus needs the separate processes"),
+])
+def test_riser_hil_refuses_what_a_modbus_drive_cannot_do(tmp_path, args, needle, capsys):
+    from riser_plant.hil import main
+
+    assert main(args + ["--duration", "1", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert needle in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "o").exists()
+
+
+def _progress(path: Path) -> float:
+    text = path.read_text() if path.exists() else ""
+    return max([float(line.split()[1]) for line in text.splitlines() if line.strip().startswith("simulated ")],
+               default=0.0)
+
+
+def test_the_drive_killed_and_restarted_mid_run_the_driver_reconnects_and_the_run_goes_on(tmp_path):
+    duration = 10.0
+    pfile = tmp_path / "drive.yaml"
+    from helpers import params_with
+
+    pfile.write_text(to_ros_yaml(merge(params_with(files=["thruster.yaml"]), {}, "test")))
+    drive, port = emulator(tmp_path, "--params", str(pfile))
+    out, progress = tmp_path / "run", tmp_path / "hil.stderr"
+    with open(progress, "w") as fh:
+        hil = subprocess.Popen(HIL + ["--actuator", "modbus", "--modbus-address", f"127.0.0.1:{port}", "--mode",
+                                      "realtime", "--duration", str(duration), "--no-figures", "--out", str(out),
+                                      "--set", "modbus.reconnect_timeout=60"],
+                               env=env_for(tmp_path, 143), stdout=subprocess.PIPE, stderr=fh, text=True, cwd=tmp_path)
+    driver_log = out / "logs" / "modbus_thruster.log"
+    procs = [drive]
+    try:
+        assert wait_for(lambda: _progress(progress) >= 2.0 or hil.poll() is not None, 300), progress.read_text()
+        drive.send_signal(signal.SIGKILL)  # the drive dies
+        drive.wait(timeout=10)
+        assert wait_for(lambda: "down" in driver_log.read_text() or hil.poll() is not None, 60), driver_log.read_text()
+        killed_at = _progress(progress)
+        assert wait_for(lambda: _progress(progress) >= killed_at + 2.0 or hil.poll() is not None, 120)
+        assert hil.poll() is None, "the run did not go on without its drive"
+        drive, _ = emulator(tmp_path, "--params", str(pfile), port=port, name="emulator2")  # a new drive, same port
+        procs.append(drive)
+        stdout, _ = hil.communicate(timeout=300)
+    finally:
+        if hil.poll() is None:
+            hil.send_signal(signal.SIGINT)
+            hil.wait(timeout=60)
+        stop(*procs)
+    assert hil.returncode == 0, progress.read_text()[-2000:] + stdout
+    log = driver_log.read_text()
+    assert "up again (reconnect 1)" in log, log
+    trace = read_trace(out / "trace.csv")
+    t, tau = trace["t"], trace["tau"]
+    assert t[-1] == pytest.approx(duration) and np.allclose(np.diff(t), 0.05)  # every row: the run went on
+    zero = tau == 0.0
+    # the longest run of exactly zero thrust: while the drive was dead (>= 1 s), after it was killed
+    best, run, end = 0, 0, 0
+    for i, z in enumerate(zero):
+        run = run + 1 if z else 0
+        if run > best:
+            best, end = run, i
+    assert best * 0.05 >= 1.0 and t[end - best + 1] >= 1.5, (best, t[end])
+    assert np.count_nonzero(tau[end + 1:]) > 0.5 * len(tau[end + 1:]) > 0  # thrust again from the new drive
+    assert not pid_alive(drive.pid)
+
+
+def test_realtime_modbus_run_matches_the_backlash_actuator_run_within_20_percent(tmp_path):
+    """thruster.yaml (adaptive_inverse_hil at 100 Hz, 2 MN, 1 MN/s), realtime, 15 s: the tip offset enters the
+    1 m band at ~11.5 s (headless), so 15 s is the shortest run where time-to-band is defined; the RMS is over
+    the whole run (rms_window 20 s > 15 s), i.e. the transient. Both runs at once, each on its own domain."""
+    duration = "15"
+    runs = {}
+    for name, domain in (("backlash", 144), ("modbus", 145)):
+        out = tmp_path / name
+        runs[name] = (out, subprocess.Popen(HIL + ["--actuator", name, "--mode", "realtime", "--duration", duration,
+                                                   "--no-figures", "--out", str(out)], env=env_for(tmp_path / name, domain),
+                                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path))
+    results = {}
+    for name, (out, proc) in runs.items():
+        stdout, stderr = proc.communicate(timeout=600)
+        assert proc.returncode == 0, stderr[-2000:]
+        results[name] = json.loads((out / "summary.json").read_text())
+    b, m = results["backlash"], results["modbus"]
+    assert m["hil"]["actuator"] == "modbus" and b["hil"]["actuator"] == "backlash"
+    for key in ("rms_p_tip", "settle_time"):
+        assert b["metrics"][key] is not None and m["metrics"][key] is not None, (key, b["metrics"], m["metrics"])
+        assert abs(m["metrics"][key] - b["metrics"][key]) <= 0.2 * abs(b["metrics"][key]), (key, b["metrics"][key],
+                                                                                            m["metrics"][key])
+    assert m["metrics"]["max_abs_tau"] > 1.0e6  # the drive delivered thrust: not a run with the thruster off
