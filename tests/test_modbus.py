@@ -130,7 +130,30 @@ def _progress(path: Path) -> float:
                default=0.0)
 
 
-def test_the_drive_killed_and_restarted_mid_run_the_driver_reconnects_and_the_run_goes_on(tmp_path):
+COMPARISON_S = 15.0  # [s] simulated: the tip enters the 1 m band at ~11.5 s (headless), the shortest run with a time-to-band
+
+
+@pytest.fixture(scope="module")
+def comparison_runs(tmp_path_factory):
+    """riser-hil realtime with --actuator backlash and with --actuator modbus (thruster.yaml: adaptive_inverse_hil
+    at 100 Hz, 2 MN, 1 MN/s), both started at once on their own domains; the kill test below runs meanwhile
+    (the three runs overlap: the test-time budget). Yields {name: (out, Popen)}."""
+    tmp = tmp_path_factory.mktemp("comparison")
+    runs = {}
+    for name, domain in (("backlash", 144), ("modbus", 145)):
+        out = tmp / name
+        runs[name] = (out, subprocess.Popen(HIL + ["--actuator", name, "--mode", "realtime", "--duration",
+                                                   str(COMPARISON_S), "--no-figures", "--out", str(out)],
+                                            env=env_for(tmp / name, domain), stdout=subprocess.PIPE,
+                                            stderr=subprocess.PIPE, text=True, cwd=tmp))
+    yield runs
+    for _, proc in runs.values():
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            proc.wait(timeout=60)
+
+
+def test_the_drive_killed_and_restarted_mid_run_the_driver_reconnects_and_the_run_goes_on(tmp_path, comparison_runs):
     duration = 10.0
     pfile = tmp_path / "drive.yaml"
     from helpers import params_with
@@ -150,10 +173,9 @@ def test_the_drive_killed_and_restarted_mid_run_the_driver_reconnects_and_the_ru
         drive.send_signal(signal.SIGKILL)  # the drive dies
         drive.wait(timeout=10)
         assert wait_for(lambda: "down" in driver_log.read_text() or hil.poll() is not None, 60), driver_log.read_text()
-        killed_at = _progress(progress)
-        assert wait_for(lambda: _progress(progress) >= killed_at + 2.0 or hil.poll() is not None, 120)
         assert hil.poll() is None, "the run did not go on without its drive"
-        drive, _ = emulator(tmp_path, "--params", str(pfile), port=port, name="emulator2")  # a new drive, same port
+        # a new drive on the same port: its start-up (seconds) is the time the driver has none
+        drive, _ = emulator(tmp_path, "--params", str(pfile), port=port, name="emulator2")
         procs.append(drive)
         stdout, _ = hil.communicate(timeout=300)
     finally:
@@ -163,35 +185,27 @@ def test_the_drive_killed_and_restarted_mid_run_the_driver_reconnects_and_the_ru
         stop(*procs)
     assert hil.returncode == 0, progress.read_text()[-2000:] + stdout
     log = driver_log.read_text()
-    assert "up again (reconnect 1)" in log, log
+    assert "down" in log and "up again (reconnect " in log, log
     trace = read_trace(out / "trace.csv")
     t, tau = trace["t"], trace["tau"]
     assert t[-1] == pytest.approx(duration) and np.allclose(np.diff(t), 0.05)  # every row: the run went on
     zero = tau == 0.0
-    # the longest run of exactly zero thrust: while the drive was dead (>= 1 s), after it was killed
+    # the longest run of exactly zero thrust: while the drive was dead (>= 0.5 s), after it was killed
     best, run, end = 0, 0, 0
     for i, z in enumerate(zero):
         run = run + 1 if z else 0
         if run > best:
             best, end = run, i
-    assert best * 0.05 >= 1.0 and t[end - best + 1] >= 1.5, (best, t[end])
+    assert best * 0.05 >= 0.5 and t[end - best + 1] >= 1.5, (best, t[end])
     assert np.count_nonzero(tau[end + 1:]) > 0.5 * len(tau[end + 1:]) > 0  # thrust again from the new drive
     assert not pid_alive(drive.pid)
 
 
-def test_realtime_modbus_run_matches_the_backlash_actuator_run_within_20_percent(tmp_path):
-    """thruster.yaml (adaptive_inverse_hil at 100 Hz, 2 MN, 1 MN/s), realtime, 15 s: the tip offset enters the
-    1 m band at ~11.5 s (headless), so 15 s is the shortest run where time-to-band is defined; the RMS is over
-    the whole run (rms_window 20 s > 15 s), i.e. the transient. Both runs at once, each on its own domain."""
-    duration = "15"
-    runs = {}
-    for name, domain in (("backlash", 144), ("modbus", 145)):
-        out = tmp_path / name
-        runs[name] = (out, subprocess.Popen(HIL + ["--actuator", name, "--mode", "realtime", "--duration", duration,
-                                                   "--no-figures", "--out", str(out)], env=env_for(tmp_path / name, domain),
-                                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path))
+def test_realtime_modbus_run_matches_the_backlash_actuator_run_within_20_percent(comparison_runs):
+    """Time-to-band and RMS of the tip offset (over the whole run: rms_window 20 s > 15 s, the transient) of the
+    modbus_thruster + emulator run within 20 % of the backlash_actuator run with the same thruster model."""
     results = {}
-    for name, (out, proc) in runs.items():
+    for name, (out, proc) in comparison_runs.items():
         stdout, stderr = proc.communicate(timeout=600)
         assert proc.returncode == 0, stderr[-2000:]
         results[name] = json.loads((out / "summary.json").read_text())

@@ -76,7 +76,11 @@ class ModbusLink:
         self._thread: threading.Thread | None = None
 
     def _new_client(self, timeout: float):
+        import logging
+
         from pymodbus.client import ModbusTcpClient
+
+        logging.getLogger("pymodbus").setLevel(logging.CRITICAL)  # the node logs the link's state in one line
 
         return ModbusTcpClient(self.s.host, port=self.s.port, timeout=timeout, retries=0)
 

@@ -25,7 +25,7 @@ from helpers import params_with
 from rosutil import start, stop, wait_for
 from riser_core.params import load_params, merge, to_ros_yaml
 
-WATCHDOG = 0.6  # [s] hil.watchdog_timeout (and modbus.drive_timeout) of the suite
+WATCHDOG = 0.4  # [s] hil.watchdog_timeout (and modbus.drive_timeout) of the suite
 RECONNECT = 2.0  # [s] modbus.reconnect_timeout of the suite
 B = 3.0e6  # paper.yaml's true backlash crossing [N] (backlash.varrho = 1, no thruster limits)
 DOMAINS = {"backlash_actuator": 140, "modbus_thruster": 141, "third_party": 142}

@@ -148,7 +148,7 @@
       address: 127.0.0.1:1502   # HOST:PORT of the drive (README "Writing a thruster driver": the register map)
       unit_id: 1                # Modbus unit (slave) id of the drive; the emulator answers this one (0: any)
       connect_timeout: 2.0      # driver: configure fails if the drive does not answer within this [s]
-      io_timeout: 0.05          # driver: one Modbus request times out after this; the link is then down [s]
+      io_timeout: 0.25          # driver: one Modbus request times out after this; the link is then down [s]
       io_budget: 0.005          # driver: the longest a command waits for its exchange in the executor [s]
       backoff_initial: 0.05     # driver: first reconnection delay, doubled after each failure [s]
       backoff_max: 1.0          # driver: longest reconnection delay [s]
