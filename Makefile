@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 RESULTS ?= results
 
-.PHONY: demo test lint mutants venv bench bench-hil bench-bags bench-thruster clean
+.PHONY: demo test lint mutants venv bench bench-hil bench-bags bench-thruster bench-modbus clean
 
 venv: $(STAMP)
 
@@ -64,6 +64,11 @@ bench-thruster: $(STAMP)
 
 bench-hil: $(STAMP)
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(BIN)/python bench/hil.py
+
+# issue 11: modbus_thruster command-to-feedback latency and late samples at 100 Hz and 1 kHz, 60 s each (~3 min);
+# shorter: make bench-modbus MODBUS_ARGS="--duration 10"
+bench-modbus: $(STAMP)
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(BIN)/python bench/modbus.py --baseline --out $(RESULTS)/modbus $(MODBUS_ARGS)
 
 bench-bags: $(STAMP)
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(BIN)/python bench/bags.py

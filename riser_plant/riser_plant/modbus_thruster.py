@@ -159,6 +159,11 @@ class ModbusThrusterNode(SeamNode):
 
 
 def main(args=None) -> int:
+    import sys
+
+    # the link's worker thread runs pymodbus (Python) back to back at high rates: hand the GIL over within
+    # 0.5 ms instead of the default 5 ms, so that a command never waits a whole interval for the executor
+    sys.setswitchinterval(5e-4)
     return run_node(ModbusThrusterNode, args)
 
 
