@@ -43,7 +43,7 @@ def measure(driver: str, rate: float, duration: float, sets: list[str], tmp: Pat
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                ROS_LOG_DIR=str(tmp / "roslog"))
     os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOG_DIR")})
-    params = merge(load_params(sets=sets), {"hil.watchdog_timeout": 2.0}, "bench")
+    params = merge(load_params(sets=sets), {"hil.watchdog_timeout": 2.0, "control.period": 1.0 / rate}, "bench")
     pfile = tmp / f"{driver}.yaml"
     pfile.write_text(to_ros_yaml(params))
     procs = []

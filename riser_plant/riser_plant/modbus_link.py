@@ -1,8 +1,8 @@
 """The driver's Modbus TCP link to the thruster drive: a worker thread that owns the pymodbus client.
 
 The executor never does I/O itself: `exchange` hands the newest set-point to the worker and waits at most a
-budget for its answer (modbus.io_budget), and not at all while the worker is still in the previous exchange
-(the link is then slower than the commands: the newest set-point wins, nothing queues up); the worker writes SETPOINT, HEARTBEAT and CONTROL and reads the
+budget for its answer (modbus.io_budget); a set-point not yet sent when a newer one comes is dropped (the
+newest wins: nothing queues up behind a slow link); the worker writes SETPOINT, HEARTBEAT and CONTROL and reads the
 feedback back in one read/write transaction (function code 23), then re-reads until HEARTBEAT_ACK shows the
 drive has taken the set-point in (at most one drive tick later; modbus_map). A failed request marks the link
 down; the worker reconnects with exponential backoff (modbus.backoff_initial doubling up to backoff_max) and
@@ -74,7 +74,6 @@ class ModbusLink:
         self._cond = threading.Condition()
         self._request: tuple[int, float, int, int, float] | None = None  # seq, setpoint, heartbeat, control, t
         self._closed = False
-        self._busy = False  # the worker is in an exchange
         self._thread: threading.Thread | None = None
 
     def _new_client(self, timeout: float):
@@ -123,11 +122,8 @@ class ModbusLink:
         """Hand the set-point to the worker (the newest wins) and wait at most `budget` s for its answer."""
         end = time.monotonic() + budget
         with self._cond:
-            busy = self._busy
             self._request = (seq, setpoint, heartbeat, control, time.monotonic())
             self._cond.notify_all()
-            if busy:  # the link is slower than the commands: never queue behind it, answer from the last feedback
-                return None
             while self.up and (self.last is None or self.last.seq < seq):
                 left = end - time.monotonic()
                 if left <= 0 or not self._cond.wait(timeout=left):
@@ -145,7 +141,6 @@ class ModbusLink:
                     if self._request is None:
                         self._cond.wait(timeout=0.1)
                     request, self._request = self._request, None
-                    self._busy = request is not None
                 else:
                     request = None
             if self.up:
@@ -200,7 +195,7 @@ class ModbusLink:
                 raise OSError(f"the drive answered {rr}")
         except Exception as exc:  # the link is down: pymodbus ConnectionException, ModbusIOException, OSError
             with self._cond:
-                self.up, self.down_since, self._busy = False, time.monotonic(), False
+                self.up, self.down_since = False, time.monotonic()
                 self.failures += 1
                 self.last_error = str(exc)
                 self._cond.notify_all()
@@ -210,5 +205,4 @@ class ModbusLink:
                       regs[mm.HEARTBEAT_ACK - raddr] == heartbeat & 0xFFFF, time.monotonic() - t_req)
         with self._cond:
             self.last = fb
-            self._busy = False
             self._cond.notify_all()

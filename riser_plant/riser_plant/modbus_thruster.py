@@ -8,7 +8,7 @@ as for `backlash_actuator`; this node adds the drive:
     /diagnostics). cleanup disconnects.
   * every new command: SETPOINT = gamma, HEARTBEAT advanced, CONTROL = ENABLE, the feedback read back
     (riser_plant.modbus_link), and THRUST = the delivered thrust FEEDBACK with the command's stamp. The
-    executor waits at most modbus.io_budget for an exchange; past it, the command is answered with the last
+    executor waits at most modbus.io_budget (and at most half of control.period) for an exchange; past it, the command is answered with the last
     feedback (counted as io_overruns) and the exchange finishes in the background.
   * watchdog, deactivate and shutdown stop the thruster: SETPOINT 0, ENABLE clear (the drive resets its play).
   * the link drops: THRUST is 0 while it is down (the drive stops itself once the heartbeat stops:
@@ -54,6 +54,9 @@ class ModbusThrusterNode(SeamNode):
         self.budget = float(self.params["modbus.io_budget"])
         if not 0 < self.budget <= 1.0:
             raise ConfigError(f"modbus.io_budget must be in (0, 1] s, got {self.budget:g}")
+        period = float(self.params["control.period"])
+        if period > 0:  # a command waits at most half a sample: the executor must keep up with the next one
+            self.budget = min(self.budget, 0.5 * period)
 
     def hardware_id(self) -> str:
         return f"thruster@{self.settings.host}:{self.settings.port}"

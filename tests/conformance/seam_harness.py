@@ -9,7 +9,8 @@ third-party driver named by two environment variables:
     RISER_SEAM_NODE=my_driver                                          its node name (lifecycle services)
 
 The suite's parameters: paper.yaml with hil.watchdog_timeout = WATCHDOG, hil.autostart = false (the suite
-drives the lifecycle), and a drive-side timeout equal to the watchdog.
+drives the lifecycle), a drive-side timeout equal to the watchdog, and a generous I/O budget for a driver
+(modbus.io_budget = 0.2 s: the suite checks values, not timing; bench/modbus.py measures the timing).
 """
 from __future__ import annotations
 
@@ -34,7 +35,7 @@ DOMAINS = {"backlash_actuator": 140, "modbus_thruster": 141, "third_party": 142}
 def suite_params(**extra) -> dict:
     return merge(params_with(), {"hil.watchdog_timeout": WATCHDOG, "hil.autostart": False,
                                  "modbus.drive_timeout": WATCHDOG, "modbus.reconnect_timeout": RECONNECT,
-                                 "modbus.backoff_max": 0.2, **extra}, "conformance suite")
+                                 "modbus.backoff_max": 0.2, "modbus.io_budget": 0.2, **extra}, "conformance suite")
 
 
 def seam_env(tmp: Path, domain: int) -> dict:
