@@ -20,6 +20,7 @@ import signal
 import sys
 import time
 from collections.abc import Mapping, Sequence
+from typing import cast
 
 from riser_core.actuator import Actuator
 from riser_core.errors import ConfigError, RiserError
@@ -146,7 +147,8 @@ class Emulator:
         except (RuntimeError, OSError) as exc:
             print(f"riser-thruster-emulator: error: cannot listen on {self.host}:{self.port}: {exc}", file=sys.stderr)
             return EXIT_BAD_INPUT
-        port = server.transport.sockets[0].getsockname()[1]  # type: ignore[union-attr]
+        listener = cast(asyncio.Server, server.transport)  # pymodbus's listener is an asyncio Server
+        port = listener.sockets[0].getsockname()[1]
         d = self.drive
         print(f"listening on {self.host}:{port} (unit {self.unit_id}; {d.actuator.describe()}; tick "
               f"{1e3 * d.tick_s:g} ms, heartbeat timeout {d.timeout:g} s)", flush=True)

@@ -14,8 +14,12 @@ import threading
 import time
 from dataclasses import dataclass
 from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
 from riser_plant import modbus_map as mm
+
+if TYPE_CHECKING:
+    from pymodbus.client import ModbusTcpClient
 
 
 @dataclass(frozen=True)
@@ -63,7 +67,7 @@ class ModbusLink:
 
     def __init__(self, settings: LinkSettings) -> None:
         self.s = settings
-        self.client = None
+        self.client: ModbusTcpClient | None = None
         self.up = False
         self.down_since: float | None = None
         self.gave_up = False
@@ -76,7 +80,7 @@ class ModbusLink:
         self._closed = False
         self._thread: threading.Thread | None = None
 
-    def _new_client(self, timeout: float):
+    def _new_client(self, timeout: float) -> ModbusTcpClient:
         import logging
 
         from pymodbus.client import ModbusTcpClient
@@ -180,8 +184,10 @@ class ModbusLink:
     def _do(self, request: tuple[int, float, int, int, float]) -> None:
         seq, setpoint, heartbeat, control, t_req = request
         unit, (raddr, rcount) = self.s.unit_id, mm.READ_BLOCK
+        client = self.client
+        assert client is not None  # the worker only exchanges while connected
         try:
-            rr = self.client.readwrite_registers(  # type: ignore[union-attr]
+            rr = client.readwrite_registers(
                 read_address=raddr, read_count=rcount, write_address=mm.WRITE_BLOCK[0],
                 values=[*mm.float_to_regs(setpoint), heartbeat & 0xFFFF, control], device_id=unit)
             deadline = time.monotonic() + self.s.io_timeout
@@ -190,7 +196,7 @@ class ModbusLink:
             while not rr.isError() and rr.registers[mm.HEARTBEAT_ACK - raddr] != heartbeat & 0xFFFF \
                     and time.monotonic() < deadline and self._request is None:
                 time.sleep(max(rr.registers[mm.TICK_US - raddr], 50) * 0.5e-6)
-                rr = self.client.read_holding_registers(raddr, count=rcount, device_id=unit)  # type: ignore[union-attr]
+                rr = client.read_holding_registers(raddr, count=rcount, device_id=unit)
             if rr.isError():
                 raise OSError(f"the drive answered {rr}")
         except Exception as exc:  # the link is down: pymodbus ConnectionException, ModbusIOException, OSError

@@ -25,6 +25,8 @@ as soon as ENABLE is set and the heartbeat advances.
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from pymodbus.client.mixin import ModbusClientMixin as _CONVERT
 
 SETPOINT, HEARTBEAT, CONTROL = 0, 2, 3
@@ -48,7 +50,7 @@ def float_to_regs(value: float) -> list[int]:
     return list(_CONVERT.convert_to_registers(float(value), _CONVERT.DATATYPE.FLOAT32))
 
 
-def regs_to_float(regs: list[int]) -> float:
+def regs_to_float(regs: Sequence[int]) -> float:
     return float(_CONVERT.convert_from_registers(list(regs[:2]), _CONVERT.DATATYPE.FLOAT32))  # type: ignore[arg-type]
 
 
