@@ -42,10 +42,13 @@ class Mutant:
     old: str
     new: str
     what: str
+    tests: tuple[str, ...] = ()  # the tests that must catch it when not the fast ones (e.g. the seam suite, ROS)
 
 
 K, L, A, P = "src/riser_core/kernels.py", "src/riser_core/laws.py", "src/riser_core/actuator.py", "src/riser_core/plant.py"
 CV = "riser_msgs_py/riser_msgs_py/convert.py"
+MT, SEAM_PY = "riser_plant/riser_plant/modbus_thruster.py", "riser_plant/riser_plant/seam.py"
+SEAM = "tests/conformance/test_seam.py::"
 MUTANTS = (
     # ---- controller laws ----
     Mutant("beta_dropped_14", "laws", L, "lam * beta * alpha  # (14)", "lam * alpha  # (14)",
@@ -126,6 +129,19 @@ MUTANTS = (
     Mutant("stamp_microseconds", "message", CV, "return Time(sec=int(ns // NS_PER_S), nanosec=int(ns % NS_PER_S))",
            "return Time(sec=int(ns // NS_PER_S), nanosec=int(ns % NS_PER_S) // 1000)",
            "stamps written in microseconds in the nanosec field"),
+    # ---- the actuator seam (issue 11): caught by the conformance suite (real processes, ROS) ----
+    Mutant("modbus_thrust_echoes_command", "seam", MT, "        return fb.tau\n", "        return setpoint\n",
+           "modbus_thruster reports the set-point it wrote instead of the drive's delivered-thrust feedback",
+           (SEAM + "test_the_thrust_reported_is_the_thrust_delivered_not_the_command[modbus_thruster]",)),
+    Mutant("modbus_heartbeat_not_advanced", "seam", MT, "self.heartbeat = (self.heartbeat + 1) & 0xFFFF",
+           "self.heartbeat = self.heartbeat & 0xFFFF", "modbus_thruster never advances the drive's heartbeat",
+           (SEAM + "test_the_thrust_reported_is_the_thrust_delivered_not_the_command[modbus_thruster]",)),
+    Mutant("seam_nan_applied", "seam", SEAM_PY, "        if not math.isfinite(gamma):", "        if False:",
+           "a NaN/inf command goes through to the thruster instead of being refused",
+           (SEAM + "test_nan_and_inf_commands_are_refused_counted_and_answered_with_the_thrust_in_force[backlash_actuator]",)),
+    Mutant("seam_resent_reapplied", "seam", SEAM_PY, "        if ns > self.last_stamp:", "        if ns >= self.last_stamp:",
+           "a re-sent command (same stamp) is applied again",
+           (SEAM + "test_a_resent_stamp_is_answered_without_being_applied_twice[backlash_actuator]",)),
 )
 
 
@@ -143,13 +159,16 @@ def apply(root: Path, m: Mutant) -> None:
     (root / m.file).write_text(original_text(root, m).replace(m.old, m.new))
 
 
-def run_tests(root: Path) -> tuple[bool, str, float]:
+def run_tests(root: Path, m: Mutant | None = None) -> tuple[bool, str, float]:
     """(tests failed, the first failing test or '', seconds) for the tree at `root`."""
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(str(root / p) for p in ("src", "riser_msgs_py", "riser_plant",
                                                                                 "riser_controller")))
     env.pop("NUMBA_CACHE_DIR", None)
     env["RISER_PLANTED_BUGS"] = "1"  # hypothesis tests report the first failing example without shrinking it
     tests = [t for t in FAST_TESTS if (root / t).exists()]
+    if m is not None and m.tests:  # ROS tests: each trial on its own domains (RISER_SEAM_DOMAIN, 3 per trial)
+        tests = list(m.tests)
+        env["RISER_SEAM_DOMAIN"] = str(150 + 3 * (MUTANTS.index(m) % 25))
     t0 = time.monotonic()
     res = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-k", SLOW, *tests],
                          cwd=root, env=env, capture_output=True, text=True, timeout=1800)
@@ -169,7 +188,7 @@ def trial(m: Mutant | None) -> tuple[Mutant | None, bool, str, float]:
                 shutil.copy2(src, root / name)
         if m is not None:
             apply(root, m)
-        failed, first, secs = run_tests(root)
+        failed, first, secs = run_tests(root, m)
         return m, failed, first, secs
 
 

@@ -29,7 +29,8 @@ from riser_core.params import load_params, merge, to_ros_yaml
 WATCHDOG = 0.4  # [s] hil.watchdog_timeout (and modbus.drive_timeout) of the suite
 RECONNECT = 2.0  # [s] modbus.reconnect_timeout of the suite
 B = 3.0e6  # paper.yaml's true backlash crossing [N] (backlash.varrho = 1, no thruster limits)
-DOMAINS = {"backlash_actuator": 140, "modbus_thruster": 141, "third_party": 142}
+_BASE = int(os.environ.get("RISER_SEAM_DOMAIN", "140"))  # bench/mutants.py gives each trial its own
+DOMAINS = {"backlash_actuator": _BASE, "modbus_thruster": _BASE + 1, "third_party": _BASE + 2}
 
 
 def suite_params(**extra) -> dict:
@@ -159,6 +160,18 @@ class Probe:
         fut = self.change.call_async(self.ChangeState.Request(transition=self._transition(tid)))
         assert self.wait(fut.done, 30), f"transition {tid}: no answer"
         return bool(fut.result().success)
+
+    def ensure_active(self) -> None:
+        """Configure and activate if a test runs on its own (the suite in file order finds it active)."""
+        from lifecycle_msgs.msg import Transition
+
+        state = self.state()
+        if state == "unconfigured":
+            assert self.transition(Transition.TRANSITION_CONFIGURE), "configure failed"
+            state = "inactive"
+        if state == "inactive":
+            assert self.transition(Transition.TRANSITION_ACTIVATE), "activate failed"
+        assert self.wait(self.connected, 60), "THRUST publisher or COMMAND subscription not matched"
 
     @staticmethod
     def _transition(tid: int):

@@ -41,6 +41,7 @@ def test_configure_and_activate_through_the_lifecycle_services(seam):
 
 
 def test_the_thrust_reported_is_the_thrust_delivered_not_the_command(seam):
+    seam.ensure_active()
     seam.fresh()
     tau, answers = 0.0, []
     for gamma in (2.0e6, 4.0e6, 5.0e6, 0.0, -4.0e6, -1.0e6, 6.5e6):  # 2e6: inside the play from rest -> 0
@@ -53,6 +54,7 @@ def test_the_thrust_reported_is_the_thrust_delivered_not_the_command(seam):
 def test_one_thrust_per_command_with_the_commands_stamp(seam):
     """Back to back for three watchdog periods (the stimulus must outlast the timeout; nothing is asserted on
     time): every command answered exactly once, with its stamp, in order, no watchdog zero in between."""
+    seam.ensure_active()
     seam.fresh()
     first = len(seam.thrust)
     stamps, tau, expected = [], 0.0, []
@@ -73,6 +75,7 @@ def test_one_thrust_per_command_with_the_commands_stamp(seam):
 
 
 def test_a_resent_stamp_is_answered_without_being_applied_twice(seam):
+    seam.ensure_active()
     seam.fresh()
     ns, tau = seam.command(4.0e6)
     assert near(tau, 1.0e6)
@@ -83,6 +86,7 @@ def test_a_resent_stamp_is_answered_without_being_applied_twice(seam):
 
 
 def test_a_stale_stamp_is_answered_without_being_applied(seam):
+    seam.ensure_active()
     seam.fresh()
     old = seam.stamp()
     ns, tau = seam.command(4.0e6)
@@ -93,6 +97,7 @@ def test_a_stale_stamp_is_answered_without_being_applied(seam):
 
 
 def test_nan_and_inf_commands_are_refused_counted_and_answered_with_the_thrust_in_force(seam):
+    seam.ensure_active()
     seam.fresh()
     assert near(seam.command(4.0e6)[1], 1.0e6)
     ns = seam.stamp()
@@ -105,6 +110,7 @@ def test_nan_and_inf_commands_are_refused_counted_and_answered_with_the_thrust_i
 
 
 def test_the_watchdog_stops_the_thruster_and_commands_recover(seam):
+    seam.ensure_active()
     assert near(seam.command(4.0e6)[1], 1.0e6)
     at = len(seam.thrust)
     assert seam.wait(lambda: sum(map(seam.is_watchdog, seam.thrust[at:])) >= 2, 20 * WATCHDOG + 20)
