@@ -8,7 +8,7 @@ measures backlash_actuator through the same probe (the seam without a fieldbus).
     python bench/modbus.py [--duration 60] [--rates 100 1000] [--baseline] [--set modbus.io_budget=0.002 ...]
                            [--out results/modbus]
 
-Figures go to stdout and OUT/bench.json. Runs on its own ROS domain (RISER_BENCH_DOMAIN, default 148), loopback.
+Figures go to stdout and OUT/bench.json, the processes' logs to OUT/logs/. Runs on its own ROS domain (RISER_BENCH_DOMAIN, default 148), loopback.
 """
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ import json
 import math
 import os
 import sys
-import tempfile
+import shutil
 import time
 from pathlib import Path
 
@@ -123,17 +123,17 @@ def main() -> int:
     domain = int(os.environ.get("RISER_BENCH_DOMAIN", "148"))
     drivers = ["modbus_thruster"] + (["backlash_actuator"] if args.baseline else [])
     rows = []
-    with tempfile.TemporaryDirectory(prefix="riser-bench-modbus-") as tmp:
-        for driver in drivers:
-            for rate in args.rates:
-                sub = Path(tmp) / f"{driver}_{rate:g}"
-                sub.mkdir()
-                row = measure(driver, rate, args.duration, args.sets, sub, domain)
-                rows.append(row)
-                print(f"{driver:18s} {rate:6g} Hz: {row['commands']} commands, p50 {row['p50_ms']:.3f} ms, p99 "
-                      f"{row['p99_ms']:.3f} ms, max {row['max_ms']:.3f} ms, late {row['late']}, unanswered "
-                      f"{row['unanswered']}", flush=True)
     args.out.mkdir(parents=True, exist_ok=True)
+    for driver in drivers:
+        for rate in args.rates:
+            sub = args.out / "logs" / f"{driver}_{rate:g}"  # the nodes' and the emulator's logs
+            shutil.rmtree(sub, ignore_errors=True)
+            sub.mkdir(parents=True)
+            row = measure(driver, rate, args.duration, args.sets, sub, domain)
+            rows.append(row)
+            print(f"{driver:18s} {rate:6g} Hz: {row['commands']} commands, p50 {row['p50_ms']:.3f} ms, p99 "
+                  f"{row['p99_ms']:.3f} ms, max {row['max_ms']:.3f} ms, late {row['late']}, unanswered "
+                  f"{row['unanswered']}", flush=True)
     (args.out / "bench.json").write_text(json.dumps({"duration_s": args.duration, "sets": args.sets, "rows": rows},
                                                     indent=2) + "\n")
     print("\n| driver | rate | p50 ms | p99 ms | max ms | late | unanswered |\n|---|---|---|---|---|---|---|")

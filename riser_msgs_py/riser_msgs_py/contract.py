@@ -16,8 +16,16 @@ The actuator seam. A real thruster driver replaces `backlash_actuator` by implem
     (or, from the watchdog, the driver's current time); header.frame_id = "vessel". All other fields 0.
   * publish one THRUST per COMMAND received, as soon as possible. In lockstep the plant waits for it.
   * if no COMMAND arrives within its watchdog timeout: command zero thrust, publish THRUST with
-    force.x = 0 and warn. Re-sent commands (same stamp) are answered again without being re-applied.
-Nothing else in the graph changes when the driver is swapped.
+    force.x = 0 and warn. Re-sent commands (same stamp) are answered again without being re-applied; older
+    stamps too.
+  * a NaN/inf gamma is refused: not applied, answered with the thrust in force (so a lockstep plant is not
+    left waiting), its stamp not consumed (a finite command with that stamp is still applied), not counted
+    as a command by the watchdog, and counted on /diagnostics as the value `commands_refused`.
+  * a lifecycle node: THRUST only while active; deactivate and shutdown stop the thruster; a driver that
+    loses its hardware goes through on_error (zero thrust) to unconfigured.
+Nothing else in the graph changes when the driver is swapped. The executable definition of this contract is
+the conformance suite tests/conformance (run it against any driver: README "Writing a thruster driver");
+riser_plant/seam.py implements it once for this project's drivers.
 """
 from __future__ import annotations
 
