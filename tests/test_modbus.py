@@ -216,3 +216,53 @@ def test_realtime_modbus_run_matches_the_backlash_actuator_run_within_20_percent
         assert abs(m["metrics"][key] - b["metrics"][key]) <= 0.2 * abs(b["metrics"][key]), (key, b["metrics"][key],
                                                                                             m["metrics"][key])
     assert m["metrics"]["max_abs_tau"] > 1.0e6  # the drive delivered thrust: not a run with the thruster off
+
+
+def test_no_drive_fails_configure_and_a_frozen_drive_never_blocks_the_executor(tmp_path):
+    """modbus_thruster with no drive at its address: configure fails (one log line), the node stays up,
+    unconfigured. Then a drive appears, configure and activate through the services, and the drive is frozen
+    (SIGSTOP): with modbus.io_timeout = 60 s a driver doing I/O in its executor would answer nothing for a
+    minute; this one answers every command within its budget (from the last feedback) while the drive is
+    frozen, and the drive's own answers again once it runs (SIGCONT)."""
+    import socket
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent / "conformance"))
+    from lifecycle_msgs.msg import Transition
+    from seam_harness import Implementation, Probe, close_all, seam_env, suite_params
+
+    with socket.socket() as s:  # a free port, closed again: nothing listens there
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    pfile = tmp_path / "params.yaml"
+    pfile.write_text(to_ros_yaml(suite_params(**{"modbus.address": f"127.0.0.1:{port}", "hil.autostart": True,
+                                                 "modbus.io_timeout": 60.0, "modbus.io_budget": 0.05,
+                                                 "modbus.connect_timeout": 1.0})))
+    env = seam_env(tmp_path, 146)
+    impl = Implementation("modbus_thruster", "modbus_thruster")
+    log = tmp_path / "driver.log"
+    impl.procs.append(start([sys.executable, "-m", "riser_plant.modbus_thruster", "--ros-args", "--params-file",
+                             str(pfile)], env, log))
+    probe = None
+    saved = {k: os.environ.get(k) for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOG_DIR")}
+    os.environ.update({k: env[k] for k in saved})
+    try:
+        assert wait_for(lambda: "configure failed: no Modbus TCP drive answers" in log.read_text(), 120), log.read_text()
+        probe = Probe(impl, 146)
+        assert probe.state() == "unconfigured" and impl.procs[0].poll() is None
+        drive, _ = emulator(tmp_path, "--params", str(pfile), port=port)
+        impl.procs.append(drive)
+        assert probe.transition(Transition.TRANSITION_CONFIGURE) and probe.transition(Transition.TRANSITION_ACTIVATE)
+        assert probe.wait(probe.connected, 60)
+        assert probe.command(4.0e6)[1] == 1.0e6
+        drive.send_signal(signal.SIGSTOP)
+        try:
+            answers = [probe.command(g, timeout=30) for g in (5.0e6, 6.0e6, 7.0e6)]  # 30 s < io_timeout 60 s
+        finally:
+            drive.send_signal(signal.SIGCONT)
+        assert [tau for _, tau in answers] == [1.0e6] * 3  # the last feedback: the frozen drive answers nothing
+        assert probe.wait(lambda: probe.command(8.0e6)[1] == 5.0e6, 60)  # the drive again: play from 1e6 to 8e6 - B
+        assert probe.wait(lambda: any(int(d["values"].get("io_overruns", 0)) >= 3 for d in probe.diag), 30)
+    finally:
+        close_all(probe, impl)
+        for k, v in saved.items():
+            os.environ.pop(k, None) if v is None else os.environ.__setitem__(k, v)
