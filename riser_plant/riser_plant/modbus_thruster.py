@@ -8,8 +8,9 @@ as for `backlash_actuator`; this node adds the drive:
     /diagnostics). cleanup disconnects.
   * every new command: SETPOINT = gamma, HEARTBEAT advanced, CONTROL = ENABLE, the feedback read back
     (riser_plant.modbus_link), and THRUST = the delivered thrust FEEDBACK with the command's stamp. The
-    executor waits at most modbus.io_budget (and at most half of control.period) for an exchange; past it, the command is answered with the last
-    feedback (counted as io_overruns) and the exchange finishes in the background.
+    executor waits at most modbus.io_budget (and at most half of control.period) for an exchange; past it,
+    the command is answered with the last feedback (counted as io_overruns) and the exchange finishes in
+    the background (the newest set-point wins).
   * watchdog, deactivate and shutdown stop the thruster: SETPOINT 0, ENABLE clear (the drive resets its play).
   * the link drops: THRUST is 0 while it is down (the drive stops itself once the heartbeat stops:
     modbus.drive_timeout), the link reconnects with exponential backoff; down for longer than
