@@ -122,8 +122,10 @@ def test_the_watchdog_stops_the_thruster_and_commands_recover(seam):
 
 def test_a_lost_drive_ends_in_on_error_with_zero_thrust_and_can_be_configured_again(seam):
     if not seam.impl.breakable:
-        pytest.skip(f"{seam.impl.name}: no hardware the suite can break (a simulated thruster's transitions "
-                    "cannot fail), so nothing reaches on_error")
+        why = ("a simulated thruster has no hardware that can fail, so no transition reaches on_error"
+               if seam.impl.name == "backlash_actuator" else
+               "the suite cannot break a third-party driver's hardware: check its on_error on the real drive")
+        pytest.skip(f"{seam.impl.name}: {why}")
     assert near(seam.command(4.0e6)[1], 1.0e6)
     seam.impl.break_hardware()
     assert seam.command(4.0e6)[1] == 0.0  # the link is down: zero reported, the run goes on
