@@ -37,6 +37,33 @@ def emulator(tmp: Path, *args: str, port: int = 0, name: str = "emulator") -> tu
     return proc, int(wait_listening(log, proc, 60).rpartition(":")[2])
 
 
+COMPARISON_S = 15.0  # [s] simulated: the tip enters the 1 m band at ~11.5 s (headless), the shortest run with a time-to-band
+
+
+@pytest.fixture(scope="module", autouse=True)
+def comparison_runs(request, tmp_path_factory):
+    """riser-hil realtime with --actuator backlash and with --actuator modbus (thruster.yaml: adaptive_inverse_hil
+    at 100 Hz, 2 MN, 1 MN/s), both started with the module's first test on their own domains; the other tests
+    run meanwhile and the comparison test (last) waits for them (overlap: the test-time budget). Yields
+    {name: (out, Popen)}, or nothing when the comparison test is not selected."""
+    runs: dict = {}
+    if not any(item.name.startswith("test_realtime_modbus_run_matches") for item in request.session.items):
+        yield runs
+        return
+    tmp = tmp_path_factory.mktemp("comparison")
+    for name, domain in (("backlash", 144), ("modbus", 145)):
+        out = tmp / name
+        runs[name] = (out, subprocess.Popen(HIL + ["--actuator", name, "--mode", "realtime", "--duration",
+                                                   str(COMPARISON_S), "--no-figures", "--out", str(out)],
+                                            env=env_for(tmp / name, domain), stdout=subprocess.PIPE,
+                                            stderr=subprocess.PIPE, text=True, cwd=tmp))
+    yield runs
+    for _, proc in runs.values():
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            proc.wait(timeout=60)
+
+
 @pytest.mark.parametrize("args,needle", [
     (["--port", "70000"], "--port must be in 0-65535"),
     (["--port", "0", "--set", "modbus.drive_tick=0"], "modbus.drive_tick must be in (0, 0.1] s"),
@@ -130,29 +157,6 @@ def _progress(path: Path) -> float:
                default=0.0)
 
 
-COMPARISON_S = 15.0  # [s] simulated: the tip enters the 1 m band at ~11.5 s (headless), the shortest run with a time-to-band
-
-
-@pytest.fixture(scope="module")
-def comparison_runs(tmp_path_factory):
-    """riser-hil realtime with --actuator backlash and with --actuator modbus (thruster.yaml: adaptive_inverse_hil
-    at 100 Hz, 2 MN, 1 MN/s), both started at once on their own domains; the kill test below runs meanwhile
-    (the three runs overlap: the test-time budget). Yields {name: (out, Popen)}."""
-    tmp = tmp_path_factory.mktemp("comparison")
-    runs = {}
-    for name, domain in (("backlash", 144), ("modbus", 145)):
-        out = tmp / name
-        runs[name] = (out, subprocess.Popen(HIL + ["--actuator", name, "--mode", "realtime", "--duration",
-                                                   str(COMPARISON_S), "--no-figures", "--out", str(out)],
-                                            env=env_for(tmp / name, domain), stdout=subprocess.PIPE,
-                                            stderr=subprocess.PIPE, text=True, cwd=tmp))
-    yield runs
-    for _, proc in runs.values():
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-            proc.wait(timeout=60)
-
-
 def test_the_drive_killed_and_restarted_mid_run_the_driver_reconnects_and_the_run_goes_on(tmp_path, comparison_runs):
     duration = 10.0
     pfile = tmp_path / "drive.yaml"
@@ -199,23 +203,6 @@ def test_the_drive_killed_and_restarted_mid_run_the_driver_reconnects_and_the_ru
     assert best * 0.05 >= 0.5 and t[end - best + 1] >= 1.5, (best, t[end])
     assert np.count_nonzero(tau[end + 1:]) > 0.5 * len(tau[end + 1:]) > 0  # thrust again from the new drive
     assert not pid_alive(drive.pid)
-
-
-def test_realtime_modbus_run_matches_the_backlash_actuator_run_within_20_percent(comparison_runs):
-    """Time-to-band and RMS of the tip offset (over the whole run: rms_window 20 s > 15 s, the transient) of the
-    modbus_thruster + emulator run within 20 % of the backlash_actuator run with the same thruster model."""
-    results = {}
-    for name, (out, proc) in comparison_runs.items():
-        stdout, stderr = proc.communicate(timeout=600)
-        assert proc.returncode == 0, stderr[-2000:]
-        results[name] = json.loads((out / "summary.json").read_text())
-    b, m = results["backlash"], results["modbus"]
-    assert m["hil"]["actuator"] == "modbus" and b["hil"]["actuator"] == "backlash"
-    for key in ("rms_p_tip", "settle_time"):
-        assert b["metrics"][key] is not None and m["metrics"][key] is not None, (key, b["metrics"], m["metrics"])
-        assert abs(m["metrics"][key] - b["metrics"][key]) <= 0.2 * abs(b["metrics"][key]), (key, b["metrics"][key],
-                                                                                            m["metrics"][key])
-    assert m["metrics"]["max_abs_tau"] > 1.0e6  # the drive delivered thrust: not a run with the thruster off
 
 
 def test_no_drive_fails_configure_and_a_frozen_drive_never_blocks_the_executor(tmp_path):
@@ -266,3 +253,20 @@ def test_no_drive_fails_configure_and_a_frozen_drive_never_blocks_the_executor(t
         close_all(probe, impl)
         for k, v in saved.items():
             os.environ.pop(k, None) if v is None else os.environ.__setitem__(k, v)
+
+
+def test_realtime_modbus_run_matches_the_backlash_actuator_run_within_20_percent(comparison_runs):
+    """Time-to-band and RMS of the tip offset (over the whole run: rms_window 20 s > 15 s, the transient) of the
+    modbus_thruster + emulator run within 20 % of the backlash_actuator run with the same thruster model."""
+    results = {}
+    for name, (out, proc) in comparison_runs.items():
+        stdout, stderr = proc.communicate(timeout=600)
+        assert proc.returncode == 0, stderr[-2000:]
+        results[name] = json.loads((out / "summary.json").read_text())
+    b, m = results["backlash"], results["modbus"]
+    assert m["hil"]["actuator"] == "modbus" and b["hil"]["actuator"] == "backlash"
+    for key in ("rms_p_tip", "settle_time"):
+        assert b["metrics"][key] is not None and m["metrics"][key] is not None, (key, b["metrics"], m["metrics"])
+        assert abs(m["metrics"][key] - b["metrics"][key]) <= 0.2 * abs(b["metrics"][key]), (key, b["metrics"][key],
+                                                                                            m["metrics"][key])
+    assert m["metrics"]["max_abs_tau"] > 1.0e6  # the drive delivered thrust: not a run with the thruster off

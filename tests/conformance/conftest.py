@@ -19,26 +19,42 @@ if os.environ.get("RISER_SEAM_DRIVER"):
     IMPLEMENTATIONS.append("third_party")
 
 
-@pytest.fixture(scope="module", params=IMPLEMENTATIONS)
-def seam(request, tmp_path_factory):
-    """One implementation as real processes (unconfigured: hil.autostart = false) and the suite's probe."""
+@pytest.fixture(scope="session")
+def started(request, tmp_path_factory):
+    """Every selected implementation's processes, all started at once (each on its own domain, unconfigured:
+    hil.autostart = false), so that one's start-up overlaps the other's tests. {name: Implementation}."""
     from riser_core.params import to_ros_yaml
 
+    impls: dict[str, Implementation] = {}
+    try:
+        for name in IMPLEMENTATIONS:
+            if not any(f"[{name}]" in item.name for item in request.session.items):
+                continue
+            tmp = tmp_path_factory.mktemp(name)
+            params_file = tmp / "params.yaml"
+            params_file.write_text(to_ros_yaml(suite_params()))
+            impls[name] = Implementation(name, os.environ["RISER_SEAM_NODE"] if name == "third_party" else name)
+            impls[name].start(tmp, seam_env(tmp, DOMAINS[name]), params_file)
+        yield impls
+    finally:
+        for impl in impls.values():
+            close_all(None, impl)
+
+
+@pytest.fixture(scope="module", params=IMPLEMENTATIONS)
+def seam(request, started):
+    """One implementation (its processes from `started`) and the suite's probe on its domain."""
     name = request.param
-    tmp = tmp_path_factory.mktemp(name)
-    env = seam_env(tmp, DOMAINS[name])
-    params_file = tmp / "params.yaml"
-    params_file.write_text(to_ros_yaml(suite_params()))
-    impl = Implementation(name, os.environ["RISER_SEAM_NODE"] if name == "third_party" else name)
+    impl = started[name]
+    env = impl.env
     probe = None
     saved = {k: os.environ.get(k) for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOG_DIR", "ROS_DOMAIN_ID")}
     os.environ.update({k: env[k] for k in saved})  # the probe's participant: loopback, its own domain
     try:
-        impl.start(tmp, env, params_file)
         probe = Probe(impl, DOMAINS[name])
         yield probe
     finally:
-        close_all(probe, impl)
+        close_all(probe, impl)  # its processes end with its tests
         for k, v in saved.items():
             if v is None:
                 os.environ.pop(k, None)
