@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 RESULTS ?= results
 
-.PHONY: demo test lint mutants venv bench bench-hil bench-bags bench-thruster clean
+.PHONY: demo test lint mutants venv bench bench-hil bench-bags bench-thruster bench-modbus clean
 
 venv: $(STAMP)
 
@@ -43,7 +43,8 @@ MYPY_MODULES := src/riser_core/names.py src/riser_core/registry.py src/riser_cor
 	src/riser_core/controllers.py src/riser_core/actuator.py src/riser_core/simulation.py src/riser_core/metrics.py \
 	src/riser_core/outputs.py src/riser_core/_cache.py src/riser_core/loads.py src/riser_core/errors.py \
 	src/riser_core/design.py \
-	riser_plant/riser_plant/assemble.py
+	riser_plant/riser_plant/assemble.py riser_plant/riser_plant/modbus_map.py riser_plant/riser_plant/modbus_link.py \
+	riser_plant/riser_plant/modbus_emulator.py riser_plant/riser_plant/hil_modbus.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check $(LINT_PATHS)
@@ -65,6 +66,11 @@ bench-thruster: $(STAMP)
 
 bench-hil: $(STAMP)
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(BIN)/python bench/hil.py
+
+# issue 11: modbus_thruster command-to-feedback latency and late samples at 100 Hz and 1 kHz, 60 s each (~3 min);
+# shorter: make bench-modbus MODBUS_ARGS="--duration 10"
+bench-modbus: $(STAMP)
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(BIN)/python bench/modbus.py --baseline --out $(RESULTS)/modbus $(MODBUS_ARGS)
 
 bench-bags: $(STAMP)
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(BIN)/python bench/bags.py
