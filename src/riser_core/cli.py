@@ -1,8 +1,8 @@
 """`riser-sim`: headless runs and controller comparisons of the vessel-riser digital twin.
 
     riser-sim run --controller NAME --duration S --out DIR [--control-period S] [--segments N] [--dt S]
-                  [--params FILE.yaml ...] [--set key=value ...] [--output-period S] [--no-figures]
-    riser-sim compare --duration S --out DIR [--params ...] [--set ...] [--no-figures]
+                  [--params FILE.yaml ...] [--set key=value ...] [--faults FILE.yaml] [--output-period S] [--no-figures]
+    riser-sim compare --duration S --out DIR [--params ...] [--set ...] [--faults FILE.yaml] [--no-figures]
     riser-sim params [--params ...] [--set ...]        print the resolved parameters as a ROS parameter file
     riser-sim controllers                              print the table of controllers (from the registry)
 
@@ -58,6 +58,8 @@ def add_scenario_args(p: argparse.ArgumentParser, with_controller: bool, hil: bo
     p.add_argument("--dt", type=float, help="FD time step [s]")
     p.add_argument("--params", action="append", default=[], metavar="FILE.yaml", help="parameter file(s)")
     p.add_argument("--set", action="append", default=[], metavar="key=value", help="override one parameter")
+    p.add_argument("--faults", metavar="FILE.yaml",
+                   help="inject the sensor and thruster faults of this file (README 'Fault injection'; = faults.file)")
     p.add_argument("--output-period", type=float, help="trace/field sample period [s]")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--out", type=Path, required=True, help="output directory")
@@ -87,7 +89,18 @@ def resolve_params(args: argparse.Namespace, default_files: Sequence[str] = ()) 
         value = getattr(args, attr, None)
         if value is not None:
             flags[key] = value
-    return merge(load_params(files, args.set), flags, "command line")
+    faults = getattr(args, "faults", None)
+    if faults is not None:
+        from .faults import read_file
+
+        read_file(faults)  # a bad faults file is one line before anything runs
+        flags["faults.file"] = str(Path(faults).resolve())
+    params = merge(load_params(files, args.set), flags, "command line")
+    if params["faults.file"] and faults is None:
+        from .faults import read_file
+
+        read_file(str(params["faults.file"]))
+    return params
 
 
 def _run_one(params: Params, duration: float, out: Path, label: str, figures: bool, quiet: bool = False) -> Result:
@@ -121,6 +134,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(f"{label}: max |p(w)| = {m.max_abs_p_tip:.3f} m, p(w,end) = {m.final_p_tip:.3f} m, "
           f"RMS p(w) = {m.rms_p_tip:.3f} m, max |tau| = {m.max_abs_tau:.3e} N "
           f"({result.wall_time:.2f} s wall, {m.duration / max(result.wall_time, 1e-9):.0f}x real time)")
+    for f in result.faults:
+        print(f"fault injected: {f['label']}: {f['samples_applied']} samples")
     print(f"results in {args.out}/ (trace.csv, summary.json, field.npz{', *.png' if not args.no_figures else ''})")
     if result.diverged_at is not None:
         print(f"riser-sim: error: {_divergence_message(result, label)}", file=sys.stderr)

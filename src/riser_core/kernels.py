@@ -17,6 +17,7 @@ from numba import njit
 from . import _cache  # noqa: F401  (stale-cache guard: must precede every @njit of the package)
 
 from .actuator import actuator_update
+from .faults import accept_thrust, apply_sensor_faults, apply_thruster_fault
 from .layouts import COEF, FIRST_OFS, LOGGED, METRICS, N_TRACE_HEAD, STATE, TRACE
 from .laws import L_NONE, S_GAMMA, controller_update
 
@@ -238,11 +239,12 @@ def record_row(row, t, p, dx, tau, d, st):
 
 
 @njit(cache=True)
-def simulate(pa, ctrl, act, hold, n_ctrl, n_out, n0, n1, trace, field, track):
+def simulate(pa, ctrl, act, fa, hold, n_ctrl, n_out, n0, n1, trace, field, track):
     """Fused headless loop over steps n0..n1-1: control every n_ctrl steps, a trace row every n_out steps.
 
-    pa: PlantArrays, ctrl: ControllerArrays, act: ActuatorArrays. hold[0] = tau, hold[1] = gamma currently
-    held (zero-order hold), updated in place. At each step: control (if due), record (if due), then advance
+    pa: PlantArrays, ctrl: ControllerArrays, act: ActuatorArrays, fa: faults.FaultArrays (sensor faults on what
+    the controller reads, thruster faults on what the actuator delivers). hold[0] = tau, hold[1] = gamma currently
+    held (zero-order hold), updated in place; a non-finite thrust is rejected (the previous one stays held). At each step: control (if due), record (if due), then advance
     the plant to the next event. The ROS nodes execute the same sequence one sample at a time through
     laws.controller_update, actuator.actuator_update and plant_advance.
     """
@@ -258,12 +260,15 @@ def simulate(pa, ctrl, act, hold, n_ctrl, n_out, n0, n1, trace, field, track):
         if n >= offset + DIST_BLOCK:
             offset = _dist_block(dtable, n, dt, coef[C_D_MEAN], pa.d_amp, pa.d_om, pa.d_ph)
         if n == next_ctrl:
+            kc = n // n_ctrl  # the control sample's index
             y0, y1, y3 = boundary_signals(p, dx)
+            y0, y1, y3 = apply_sensor_faults(fa, kc, y0, y1, y3)
             gamma = controller_update(ctrl.kind, ctrl.gains, ctrl.state, y0, y1, y3, Tc)
-            hold[0] = actuator_update(act.params, act.state, gamma, Tc)
+            tau = apply_thruster_fault(fa, kc, actuator_update(act.params, act.state, gamma, Tc))
+            hold[0] = accept_thrust(hold[0], tau)
             hold[1] = gamma
-            # with no control the command is identically zero: one sample sets the hold for the whole run
-            next_ctrl = next_ctrl + n_ctrl if ctrl.kind != L_NONE else n1
+            # with no control (and no fault) the command is identically zero: one sample sets the hold for the run
+            next_ctrl = next_ctrl + n_ctrl if ctrl.kind != L_NONE or fa.table.shape[0] else n1
         if n == next_out:
             record_row(trace[n // n_out], n * dt, p, dx, hold[0], dtable[n - offset], ctrl.state)
             field[n // n_out, :] = p

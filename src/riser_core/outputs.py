@@ -35,6 +35,7 @@ def summary_dict(result: Result, label: str | None = None, extra: dict | None = 
         "diverged_at": result.diverged_at,
         "wall_time_s": result.wall_time,
         "metrics": result.metrics.as_dict(),
+        "faults": result.faults,  # the faults injected (faults.Faults.summary), [] if none
         "columns": list(result.columns),
         "units": UNITS,
         "params": dict(result.params),

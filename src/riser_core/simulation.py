@@ -20,6 +20,7 @@ from .actuator import Actuator
 from .controllers import Controller
 from .layouts import TRACE
 from .errors import ConfigError
+from .faults import Faults
 from .metrics import Metrics, compute_metrics
 from .params import Params
 from .plant import Plant, disturbance_now, new_track
@@ -48,6 +49,7 @@ class Scenario:
     plant: Plant = field(init=False)
     controller: Controller = field(init=False)
     actuator: Actuator = field(init=False)
+    faults: Faults = field(init=False)
     n_ctrl: int = field(init=False)
     n_out: int = field(init=False)
     n_total: int = field(init=False)
@@ -64,6 +66,7 @@ class Scenario:
             raise ConfigError(f"duration {self.duration:g} s is shorter than one step dt = {dt:g} s")
         self.controller = Controller(self.params["control.controller"], self.params, self.n_ctrl * dt)
         self.actuator = Actuator.from_params(self.params)
+        self.faults = Faults.from_params(self.params, self.n_ctrl * dt)  # faults.file, in control samples
         self.plant.track = new_track(float(self.params["output.band"]),
                                      self.n_total * dt - float(self.params["output.rms_window"]))
 
@@ -85,6 +88,7 @@ class Result:
     metrics: Metrics
     wall_time: float
     diverged_at: Optional[float] = None  # time at which the state stopped being finite, if it did
+    faults: list = field(default_factory=list)  # faults.Faults.summary(): the faults injected, samples applied
 
     def column(self, name: str) -> np.ndarray:
         return self.trace[:, self.columns.index(name)]
@@ -129,7 +133,7 @@ def run(scenario: Scenario, progress: Optional[Callable[[float, float, float], N
     diverged_at: Optional[float] = None
     while n < n_total:
         n1 = min(n + chunk, n_total)
-        k.simulate(plant.arrays, ctrl.arrays, act.arrays, hold, sc.n_ctrl, n_out, n, n1, trace, fieldv, plant.track)
+        k.simulate(plant.arrays, ctrl.arrays, act.arrays, sc.faults.arrays, hold, sc.n_ctrl, n_out, n, n1, trace, fieldv, plant.track)
         n = n1
         plant.n = n
         if not np.all(np.abs(plant.p) < limit):  # also catches inf and nan
@@ -146,4 +150,4 @@ def run(scenario: Scenario, progress: Optional[Callable[[float, float, float], N
     wall = time.perf_counter() - t0
     metrics = compute_metrics(plant.track, trace, TRACE.names, ctrl.snapshot(), n * dt)
     return Result(sc.params, TRACE.names, trace, plant.grid.s, trace[:, 0].copy(), fieldv, metrics, wall,
-                  diverged_at)
+                  diverged_at, sc.faults.summary())

@@ -144,6 +144,8 @@
       clock_period: 0.0         # /clock every this many simulated seconds; 0 = every sample
       watchdog_timeout: 0.5     # actuator: no command for this long (wall) -> zero thrust [s]
       autostart: true           # actuator: configure and activate itself at start
+    faults:
+      file: ""          # a faults file (README "Fault injection"): sensor and thruster faults in simulation time; "" = none
     output:
       period: 0.05      # trace and field sample period [s]
       band: 1.0         # settling band on |p(w,t)| [m]
