@@ -21,12 +21,12 @@ COMMON_ARGS = ("--mode", "lockstep", "--duration", "3", "--set", "riser.d_a=2e5"
 LOCKSTEP_EQUALITY_ARGS = COMMON_ARGS + EQUALITY_CASES["adaptive_inverse_sd-1ms"][0]
 
 
-def assert_reproduces_headless(out: Path, case: str = "adaptive_inverse_sd-1ms") -> None:
+def assert_reproduces_headless(out: Path, case: str = "adaptive_inverse_sd-1ms", extra_sets: tuple = ()) -> None:
     """Every trace column, the field and every metric of the run in `out` equal `riser-sim run` of the same
-    scenario (EQUALITY_CASES[case] with COMMON_ARGS), exactly; time compared as ns stamps."""
+    scenario (EQUALITY_CASES[case] with COMMON_ARGS, plus `extra_sets`), exactly; time compared as ns stamps."""
     _, files, sets = EQUALITY_CASES[case]
     hil = read_trace(out / "trace.csv")  # written with %.17g: read back bit for bit
-    params = load_params(list(files), [*sets, "riser.d_a=2e5"])
+    params = load_params(list(files), [*sets, "riser.d_a=2e5", *extra_sets])
     headless = run(Scenario(params, 3.0))
     assert float(np.max(np.abs(headless.column("tau")))) > 0.0  # the thruster did act
     assert len(hil["t"]) == len(headless.trace) == 61

@@ -45,13 +45,17 @@ PLANT_STATE = "/riser/plant/state"  # sensor_msgs/JointState: monitoring.PLANT_S
 CONTROLLER_STATE = "/riser/controller/state"  # sensor_msgs/JointState: monitoring.CONTROLLER_STATE_FIELDS
 PLANT_METRICS = "/riser/plant/metrics"  # sensor_msgs/JointState: monitoring.METRIC_FIELDS (latched, at the end
 #                                         of a run and at every output period)
+FAULTS = "/riser/faults"  # sensor_msgs/JointState, published by plant (sensor faults) and backlash_actuator (thruster
+#                           faults) at start, at every fault's onset and end, and at the end of the run: name = each
+#                           fault of the faults file ("f<i>: <target> <type> ..."), position = 1 active / 0 not,
+#                           velocity = samples it was applied to so far; header.stamp = the sample of the change
 
 # A monitor (riser-hil, a recorder; the plant waits for hil.expected_monitors of them before sample 0)
 # subscribes to every one of these.
 MONITOR_TOPICS = (PLANT_STATE, PROFILE, PLANT_METRICS, CONTROLLER_STATE)
 SENSOR_TOPICS = (SENSOR_DISPLACEMENT, SENSOR_SLOPE, SENSOR_SHEAR)
 RISER_TOPICS = (SENSOR_DISPLACEMENT, SENSOR_SLOPE, SENSOR_SHEAR, COMMAND, THRUST, PROFILE, PLANT_STATE,
-                CONTROLLER_STATE, PLANT_METRICS)
+                CONTROLLER_STATE, PLANT_METRICS, FAULTS)
 
 UNITS = {  # the control loop's topics; the monitoring topics' fields and units: monitoring.py
     SENSOR_DISPLACEMENT: "point.x: m",
@@ -61,6 +65,7 @@ UNITS = {  # the control loop's topics; the monitoring topics' fields and units:
     THRUST: "wrench.force.x: N",
     CLOCK: "s",
     PROFILE: "poses[i].pose.position.x: m; .z: m (s - w)",
+    FAULTS: "name: the fault; position: 1 (active) or 0; velocity: samples applied (1)",
 }
 
 # Control-loop topics: reliable (lockstep must not lose a sample), and transient-local with 1000 samples
@@ -98,4 +103,5 @@ TOPICS = {
     PLANT_STATE: TopicSpec(PLANT_STATE, "sensor_msgs/msg/JointState", QOS_MONITOR),
     CONTROLLER_STATE: TopicSpec(CONTROLLER_STATE, "sensor_msgs/msg/JointState", QOS_MONITOR),
     PLANT_METRICS: TopicSpec(PLANT_METRICS, "sensor_msgs/msg/JointState", QOS_LATCHED),
+    FAULTS: TopicSpec(FAULTS, "sensor_msgs/msg/JointState", QOS_MONITOR),
 }

@@ -18,8 +18,11 @@ from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
 
 from riser_core.actuator import Actuator
 from riser_core.errors import ConfigError, RiserError
+from riser_core.faults import THRUSTER, Faults
+from riser_core.simulation import steps_in
 from riser_msgs_py import contract as c
 from riser_msgs_py import convert as cv
+from riser_plant.fault_report import FaultReporter
 from riser_msgs_py.node_utils import load_params, refuse_runtime_changes, run_node, startup, warm_up
 
 
@@ -31,7 +34,15 @@ class BacklashActuatorNode(LifecycleNode):
             Actuator.from_params(self.params)  # a bad backlash is a start-up error (exit 2), not a failed configure
             if not float(self.params["hil.watchdog_timeout"]) > 0:
                 raise ConfigError(f"hil.watchdog_timeout must be > 0, got {self.params['hil.watchdog_timeout']}")
+            dt = float(self.params["grid.dt"])
+            n_ctrl = steps_in(float(self.params["control.period"]), dt, "control.period")
+            self.period_ns = cv.seconds_to_ns(n_ctrl * dt)  # a command's sample index is its stamp / period
+            self.faults = Faults.from_params(self.params, n_ctrl * dt)  # the thruster faults of faults.file
+            warm_up(self.faults)
         refuse_runtime_changes(self)
+        duration = float(self.params["hil.duration"])
+        last_k = round(duration * 1e9 / self.period_ns) - 1 if duration > 0 else -1
+        self.fault_report = FaultReporter(self, self.faults, (THRUSTER,), last_k)
         self.actuator: Actuator | None = None
         self.pub = None
         self.sub = None
@@ -103,6 +114,10 @@ class BacklashActuatorNode(LifecycleNode):
             self.get_logger().info("commands resumed")
         if ns > self.last_stamp:  # a new command: through the backlash; a re-sent (or stale) one: answered again
             self.last_tau = self.actuator.update(gamma)
+            if self.fault_report:  # the thruster faults: what the faulty thruster delivers
+                k = ns // self.period_ns
+                self.last_tau = self.faults.thruster(k, self.last_tau)
+                self.fault_report.update(k, ns)
             self.last_stamp = ns
             self.commands += 1
         self.pub.publish(cv.set_wrench(self.msg, self.last_tau, ns))

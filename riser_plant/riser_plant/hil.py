@@ -2,7 +2,7 @@
 
     riser-hil --mode lockstep|realtime --duration S --out DIR [--controller NAME] [--control-period S]
               [--params FILE.yaml ...] [--set key=value ...] [--rtf X] [--output-period S] [--no-figures]
-              [--record BAG] [--rt-priority N] [--cpu-latency-qos]
+              [--record BAG] [--rt-priority N] [--cpu-latency-qos] [--faults FILE.yaml]
 
 (there is no `ros2 launch` on PyPI; `launch/hil.launch.py` starts the same graph on a full ROS 2 install).
 It resolves the parameters as `riser-sim run` does, on top of thruster.yaml (adaptive_inverse_hil at 10 ms
@@ -114,6 +114,8 @@ class Monitor:
         self.gated = [node.create_subscription(JointState, c.CONTROLLER_STATE, self.on_ctrl, c.QOS_MONITOR),
                       node.create_subscription(PathMsg, c.PROFILE, self.on_profile, c.QOS_MONITOR),
                       node.create_subscription(JointState, c.PLANT_METRICS, self.on_metrics, c.QOS_LATCHED)]
+        self.faults: dict[str, float] = {}  # /riser/faults: fault name -> samples applied (latest report)
+        node.create_subscription(JointState, c.FAULTS, self.on_faults, c.QOS_MONITOR)
         self.armed = False
         self.first_row_wall: float | None = None  # time.monotonic() when the first plant state arrived
         self.spawned_wall: float | None = None  # when the nodes were started
@@ -135,6 +137,10 @@ class Monitor:
 
     def on_profile(self, msg) -> None:
         self.rows.profiles[self.cv.stamp_ns(msg.header.stamp)] = self.cv.read_profile(msg)[1]
+
+    def on_faults(self, msg) -> None:
+        for name, count in zip(msg.name, msg.velocity):
+            self.faults[name] = max(self.faults.get(name, 0.0), float(count))
 
     def on_metrics(self, msg) -> None:
         self.rows.add_metrics(self.cv.read_joint_state(msg))
@@ -177,6 +183,12 @@ def run_hil(args: argparse.Namespace) -> int:
 
     out: Path = prepare_output_dir(args.out)
     (out / "logs").mkdir(exist_ok=True)
+    if params["faults.file"]:  # the run keeps its own copy of the faults file, which every node loads
+        import shutil
+
+        if Path(str(params["faults.file"])).resolve() != (out / "faults.yaml").resolve():
+            shutil.copyfile(str(params["faults.file"]), out / "faults.yaml")
+        params = merge(params, {"faults.file": str((out / "faults.yaml").resolve())}, "riser-hil")
     param_file = out / "params.yaml"
     param_file.write_text(to_ros_yaml(params))
     with CpuLatencyRequest(0) if args.cpu_latency_qos else contextlib.nullcontext():
@@ -271,8 +283,14 @@ def write_results(mon: Monitor, params: dict, args: argparse.Namespace, out: Pat
     from riser_core.layouts import TIMING
     from riser_core.outputs import write_outputs
 
+    from riser_core.faults import Faults
+
     result = assemble(mon.rows, params, node_positions(params), wall)
     label = run_label(params, args)
+    faults = Faults.from_params(params, scenario_period(params))
+    result.faults = faults.summary()
+    for f, name in zip(result.faults, faults.labels()):
+        f["samples_applied"] = int(mon.faults.get(name, 0))  # as the plant and the actuator reported it
     timing = {name: v for name, v in (mon.rows.metrics or {}).items() if name in TIMING.names and name != "done"}
     write_outputs(result, out, label, {"hil": {"mode": args.mode, "launcher_wall_s": wall, "plant": timing,
                                                "scheduling": scheduling, "cpu_latency_qos": bool(args.cpu_latency_qos),
@@ -281,6 +299,14 @@ def write_results(mon: Monitor, params: dict, args: argparse.Namespace, out: Pat
     if not args.no_figures and len(result.trace) > 1:
         run_figures(result, out, label)
     return result
+
+
+def scenario_period(params: dict) -> float:
+    """The control (= sensor sample) period of the graph [s]."""
+    from riser_core.simulation import steps_in
+
+    dt = float(params["grid.dt"])
+    return steps_in(float(params["control.period"]), dt, "control.period") * dt
 
 
 def startup_figures(mon: Monitor) -> dict:

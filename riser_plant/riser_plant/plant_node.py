@@ -8,6 +8,7 @@ its metrics at the output period. All numerics are riser_core's (plant_advance):
 """
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -20,12 +21,14 @@ from nav_msgs.msg import Path
 from geometry_msgs.msg import PointStamped, Vector3Stamped
 
 from riser_core.errors import RiserError
+from riser_core.faults import SENSORS, Faults
 from riser_core.layouts import PLANT_SIGNALS, TIMING
 from riser_core.plant import Plant, disturbance_now, new_track
 from riser_core.simulation import steps_in
 from riser_msgs_py import contract as c
 from riser_msgs_py import convert as cv
 from riser_msgs_py import monitoring as mon
+from riser_plant.fault_report import FaultReporter
 from riser_msgs_py.node_utils import load_params, make_executor, refuse_runtime_changes, run_node, startup, warm_up
 
 MODES = ("lockstep", "realtime")
@@ -71,8 +74,11 @@ class PlantNode(Node):
         with startup(self):
             self.params = load_params(self, "plant parameters")
             self._setup_model()
-            warm_up(self.plant)
+            warm_up(self.plant, self.faults)
         refuse_runtime_changes(self)
+        self.fault_report = FaultReporter(self, self.faults, SENSORS, self.samples_total - 1)  # on /riser/faults
+        self.sensed: tuple[int, tuple[float, float, float]] = (-1, (0.0, 0.0, 0.0))  # (k, readings) sent
+        self.rejected = 0  # thrust messages rejected as non-finite
         self.pub_disp = self.create_publisher(PointStamped, c.SENSOR_DISPLACEMENT, c.QOS_CONTROL)
         self.pub_slope = self.create_publisher(Vector3Stamped, c.SENSOR_SLOPE, c.QOS_CONTROL)
         self.pub_shear = self.create_publisher(Vector3Stamped, c.SENSOR_SHEAR, c.QOS_CONTROL)
@@ -132,6 +138,7 @@ class PlantNode(Node):
         clock_period = float(p["hil.clock_period"])
         self.clock_every = 1 if clock_period == 0.0 else max(1, int(round(clock_period / self.period)))
         self.limit = float(p["output.divergence_limit"])
+        self.faults = Faults.from_params(p, self.period)  # faults.file: the plant applies the sensor faults
 
     def graph_ready(self) -> bool:
         """Every sensor has a subscriber, thrust and command their ends, and the monitors (riser-hil, a
@@ -165,7 +172,7 @@ class PlantNode(Node):
 
         The sensors go first: they start the control loop; /clock is for use_sim_time followers."""
         ns = self.t_ns
-        y0, y1, y3 = self.plant.boundary()
+        y0, y1, y3 = self.readings()
         st = cv.stamp(ns)
         self.msg_disp.header.stamp = st
         self.msg_disp.point.x = float(y0)
@@ -187,8 +194,25 @@ class PlantNode(Node):
             for old in sorted(self.sent_wall)[:2048]:
                 del self.sent_wall[old]
 
+    def readings(self) -> tuple[float, float, float]:
+        """What the sensors report for the current sample: the plant's boundary signals through the sensor faults
+        of the faults file, computed once per sample (a re-sent sample repeats them)."""
+        if self.sensed[0] != self.k:
+            y = self.plant.boundary()
+            if self.fault_report:
+                y = self.faults.sensors(self.k, *y)
+                self.fault_report.update(self.k, self.t_ns)
+            self.sensed = (self.k, y)
+        return self.sensed[1]
+
     def on_thrust(self, msg: WrenchStamped) -> None:
         ns, tau = cv.read_wrench(msg)
+        if not math.isfinite(tau):  # never integrated: the thrust held stays in force (as kernels.simulate does)
+            self.rejected += 1
+            if self.rejected == 1 or self.rejected % 1000 == 0:
+                self.get_logger().error(f"rejected a non-finite thrust ({tau}) for t = {ns / 1e9:g} s: holding "
+                                        f"{self.tau:g} N ({self.rejected} rejected so far)")
+            tau = self.tau
         sent = self.sent_wall.pop(ns, None)
         if sent is not None and ns > 0:  # sample 0 waits for discovery: not a steady-state latency
             self.latency.add(time.monotonic() - sent)
@@ -246,7 +270,10 @@ class PlantNode(Node):
         self.plant.advance(self.tau, self.n_sub)
         self.k += 1
         if not np.all(np.abs(self.plant.p) < self.limit):  # also catches inf and nan
-            self.get_logger().error(f"the closed loop diverged at t = {self.t_ns / 1e9:g} s: stopping")
+            self.get_logger().error(
+                f"the closed loop diverged at t = {self.t_ns / 1e9:g} s: max |p| = {float(np.max(np.abs(self.plant.p))):g} m "
+                f"is not below output.divergence_limit = {self.limit:g} m; integration stopped, final metrics "
+                "published (done = 2)")
             self.finish(diverged=True)
             return
         if self.samples_total >= 0 and self.k >= self.samples_total:
@@ -283,7 +310,7 @@ class PlantNode(Node):
         p50, p99 = self.latency.percentiles(50, 99) if done else (np.nan, np.nan)
         timing = {"late_samples": self.late, "samples": self.k, "latency_p50": p50, "latency_p99": p99,
                   "latency_max": self.latency.max, "latency_mean": self.latency.mean,
-                  "wall": time.monotonic() - self.start_wall, "done": done}
+                  "wall": time.monotonic() - self.start_wall, "rejected_thrust": self.rejected, "done": done}
         return [self.t_ns / 1e9, *self.plant.track.tolist(), *(timing[name] for name in TIMING.names)]
 
     def finish(self, diverged: bool = False) -> None:
@@ -293,6 +320,7 @@ class PlantNode(Node):
         self.flush_monitoring()
         self.publish_monitoring(self.snapshot(self.tau, done=2.0 if diverged else 1.0))
         self.pub_clock.publish(cv.clock_msg(self.t_ns))
+        self.fault_report.final(self.t_ns)
         p50, p99 = self.latency.percentiles(50, 99)
         self.get_logger().info(
             f"run complete: t = {self.t_ns / 1e9:g} s, {self.k} samples, late {self.late}, latency p50 "

@@ -244,7 +244,8 @@ def simulate(pa, ctrl, act, fa, hold, n_ctrl, n_out, n0, n1, trace, field, track
 
     pa: PlantArrays, ctrl: ControllerArrays, act: ActuatorArrays, fa: faults.FaultArrays (sensor faults on what
     the controller reads, thruster faults on what the actuator delivers). hold[0] = tau, hold[1] = gamma currently
-    held (zero-order hold), updated in place; a non-finite thrust is rejected (the previous one stays held). At each step: control (if due), record (if due), then advance
+    held (zero-order hold), updated in place; a non-finite thrust is rejected (the previous one stays held).
+    At each step: control (if due), record (if due), then advance
     the plant to the next event. The ROS nodes execute the same sequence one sample at a time through
     laws.controller_update, actuator.actuator_update and plant_advance.
     """

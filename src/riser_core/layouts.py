@@ -88,5 +88,6 @@ TIMING = Layout("HIL timing", (
     Field("latency_max", "s", "maximum"),
     Field("latency_mean", "s", "mean"),
     Field("wall", "s", "wall time since the plant started"),
+    Field("rejected_thrust", "1", "thrust messages rejected as NaN or inf (the previous thrust stayed held)"),
     Field("done", "1", "0 running, 1 finished, 2 stopped because the loop diverged"),
 ))
