@@ -109,6 +109,47 @@ def settle_garbage() -> None:
     gc.freeze()
 
 
+def _params_file_problem(args: list) -> str:
+    """Why a `--params-file FILE` of these arguments cannot be used ("" if each is a YAML mapping): checked before
+    rcl reads it, which would log its own error line and raise, or accept a file that is not a parameter file."""
+    import yaml
+
+    for flag, value in zip(args, args[1:]):
+        if flag != "--params-file":
+            continue
+        try:
+            with open(value) as fh:
+                doc = yaml.safe_load(fh)
+        except (OSError, UnicodeDecodeError) as exc:
+            return f"--params-file {value}: cannot read it ({getattr(exc, 'strerror', None) or exc})"
+        except yaml.YAMLError as exc:
+            return f"--params-file {value}: not valid YAML ({str(exc).splitlines()[0]})"
+        if not isinstance(doc, dict):
+            return f"--params-file {value}: not a ROS 2 parameter file (expected a mapping of node names to ros__parameters)"
+    return ""
+
+
+def init_or_exit(args=None, prog: str = "", **init_kwargs) -> None:
+    """rclpy.init; ROS arguments rcl cannot use (a missing or malformed --params-file, a bad remap) are one line
+    on stderr and exit status 2, not a traceback."""
+    import os
+    import re
+
+    from rclpy._rclpy_pybind11 import RCLError
+
+    name = prog or os.path.basename(sys.argv[0]) or "node"
+    problem = _params_file_problem(list(args or []))
+    if problem:
+        print(f"{name}: error: {problem}", file=sys.stderr)
+        raise SystemExit(2)
+    try:
+        rclpy.init(args=args, **init_kwargs)
+    except RCLError as exc:
+        reason = re.sub(r",? at /\S+:\d+", "", str(exc)).strip()
+        print(f"{name}: error: bad ROS arguments: {reason}", file=sys.stderr)
+        raise SystemExit(2) from None
+
+
 def run_node(factory: Callable[[], Node], args=None, body: Callable[[Node], object] = spin_until_shutdown,
              **init_kwargs) -> int:
     """init, build the node, run `body(node)` (default: spin until shutdown), destroy, shutdown.
@@ -116,7 +157,7 @@ def run_node(factory: Callable[[], Node], args=None, body: Callable[[Node], obje
     Ctrl-C and external shutdown end quietly with status 0; a SystemExit (a node ending its run, or refusing
     its parameters) carries its status; `body` may return a status too.
     """
-    rclpy.init(args=sys.argv if args is None else args, **init_kwargs)
+    init_or_exit(sys.argv if args is None else args, **init_kwargs)
     node = None
     try:
         node = factory()

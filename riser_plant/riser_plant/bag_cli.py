@@ -65,6 +65,7 @@ def cmd_record(args: argparse.Namespace) -> int:
 
     if args.bag.exists():
         raise rosbag2.BagError(f"{args.bag} exists already; a bag is never overwritten: choose a new path")
+    rosbag2.check_bag_parent(args.bag, "record BAG")
     rosbag2.select_topics(recorder_node.RECORDABLE, args.topics, args.exclude)
     if args.params is not None and not args.params.is_file():
         raise rosbag2.BagError(f"--params {args.params}: no such file")
@@ -102,8 +103,10 @@ def cmd_info(args: argparse.Namespace) -> int:
 def cmd_export(args: argparse.Namespace) -> int:
     """A CSV per topic; for a recorded riser-hil run also its trace.csv, summary.json, field.npz and figures,
     assembled exactly as riser-hil assembles them live (riser_plant.assemble)."""
+    from riser_core.outputs import prepare_output_dir
     from riser_msgs_py import contract as c
 
+    prepare_output_dir(args.out)  # an unusable --out fails before the bag is read
     bag = rosbag2.open_bag(args.bag)
     topics = rosbag2.select_topics(list(bag.topics), args.topics, args.exclude)
     if bag.problem:

@@ -179,6 +179,10 @@ def run_hil(args: argparse.Namespace) -> int:
         check_fifo(args.rt_priority)
     if args.record is not None and args.record.exists():
         raise RiserError(f"--record {args.record}: exists already; a bag is never overwritten: choose a new path")
+    if args.record is not None:
+        from riser_plant.rosbag2 import check_bag_parent
+
+        check_bag_parent(args.record, "--record")
     from riser_core.outputs import prepare_output_dir
 
     out: Path = prepare_output_dir(args.out)

@@ -75,7 +75,7 @@ class RecorderNode(Node):
             chosen = rosbag2.select_topics(RECORDABLE, [t for t in topics if t], [t for t in exclude if t])
             custom = {"riser_params": rosbag2.PARAMS_FILE} if params_file else {}
             self.writer = rosbag2.BagWriter(Path(bag), custom_data=custom)
-        except rosbag2.BagError as exc:
+        except (rosbag2.BagError, OSError) as exc:
             self.get_logger().fatal(str(exc))
             raise SystemExit(2) from exc
         if params_file:

@@ -288,10 +288,10 @@ def main(args=None) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
-    from riser_msgs_py.node_utils import settle_garbage
+    from riser_msgs_py.node_utils import init_or_exit, settle_garbage
 
     # join the DDS graph first: participant discovery then runs while the imports (numpy, numba, the core) do
-    rclpy.init(args=sys.argv if args is None else args)
+    init_or_exit(sys.argv if args is None else args, prog="riser-twin")
     table = node_table()
     nodes: list = []
     try:

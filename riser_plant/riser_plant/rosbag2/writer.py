@@ -11,6 +11,18 @@ from .errors import BagError
 from .metadata import Topic, metadata_dict, typestore, write_metadata
 
 
+def check_bag_parent(folder: Path, flag: str = "bag") -> None:
+    """A new bag folder can be made at `folder`: its parent is (or can be made) a writable directory; BagError
+    (one line) otherwise, before anything is recorded."""
+    from riser_core.errors import ConfigError
+    from riser_core.outputs import prepare_output_dir
+
+    try:
+        prepare_output_dir(Path(folder).resolve().parent, f"{flag} {folder}: its folder")
+    except ConfigError as exc:
+        raise BagError(str(exc)) from None
+
+
 class BagWriter:
     """Writes a rosbag2 MCAP bag: topics, raw CDR messages with their log times, flush() closes a chunk."""
 
@@ -22,6 +34,7 @@ class BagWriter:
         if mcap_file is None:
             if self.folder.exists():
                 raise BagError(f"{self.folder} exists already; a bag is never overwritten: choose a new path")
+            check_bag_parent(self.folder)
             self.folder.mkdir(parents=True)
             mcap_file = self.folder / f"{self.folder.name}_0.mcap"
         self.file = Path(mcap_file)
