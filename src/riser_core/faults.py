@@ -187,6 +187,8 @@ def _parse_fault(where: str, entry: Any) -> dict[str, Any]:
         raise FaultError(f"{where}: target must be one of {', '.join(TARGETS)}, got {target!r}")
     types = THRUSTER_TYPES if target == THRUSTER else SENSOR_TYPES
     kind = entry.get("type")
+    if kind is False:  # YAML 1.1 reads an unquoted `off` as false
+        kind = "off"
     if kind not in types:
         raise FaultError(f"{where}: type of a {target} fault must be one of {', '.join(types)}, got {kind!r}")
     param = types[kind][1]
