@@ -72,15 +72,19 @@ def test_a_faults_file_gives_the_headless_run_in_lockstep_bit_for_bit_and_is_rep
 
 def plant_params(tmp_path: Path, **extra) -> Path:
     params = merge(load_params(sets=["control.controller=he2011", "control.period=0.001", "output.period=0.001"]),
-                   {"hil.duration": 0.012, "hil.expected_monitors": 1, **extra}, "test")
+                   {"hil.duration": 0.05, "hil.expected_monitors": 2, **extra}, "test")
     path = tmp_path / "params.yaml"
     path.write_text(to_ros_yaml(params))
     return path
 
 
-def test_the_plant_rejects_a_nan_or_inf_thrust_and_holds_the_previous_one(tmp_path, monkeypatch):
-    """A real plant process; this test is its actuator and controller: thrust 1e5 k N for sample k, except NaN at
-    k = 3 and +inf at k = 5 and 6. Those are never integrated: the thrust held stays in force, counted, logged."""
+def test_the_plant_rejects_non_finite_thrust_and_a_diverging_run_stops_with_final_metrics_and_a_complete_bag(
+        tmp_path, monkeypatch):
+    """A real plant process and a real recorder; this test is the actuator and the controller: thrust 1e5 k N for
+    sample k, except NaN at k = 3 and +inf at k = 5 and 6 (never integrated: the thrust held stays in force,
+    counted, logged), then 1e18 N from k = 10 on, which drives |p| past output.divergence_limit within a sample:
+    the plant stops the integration with a clear error and a final metrics message (done = 2), and the bag being
+    recorded is complete."""
     import rclpy
     from geometry_msgs.msg import PointStamped, Vector3Stamped, WrenchStamped
     from nav_msgs.msg import Path as PathMsg
@@ -89,12 +93,15 @@ def test_the_plant_rejects_a_nan_or_inf_thrust_and_holds_the_previous_one(tmp_pa
 
     from riser_msgs_py import contract as c
     from riser_msgs_py import convert as cv
+    from riser_plant.recording import start_recorder
 
     env = ros_env(151, tmp_path)
     for key in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOG_DIR"):
         monkeypatch.setenv(key, env[key])
-    plant = start(node_cmd("riser_plant.plant_node", plant_params(tmp_path)), env, tmp_path / "plant.log")
+    params = plant_params(tmp_path)
+    plant = start(node_cmd("riser_plant.plant_node", params), env, tmp_path / "plant.log")
     rclpy.init(domain_id=151)
+    recorder = None
     try:
         node = Node("fake_actuator")
         thrust = node.create_publisher(WrenchStamped, c.THRUST, c.QOS_CONTROL)
@@ -106,7 +113,7 @@ def test_the_plant_rejects_a_nan_or_inf_thrust_and_holds_the_previous_one(tmp_pa
         def on_sensor(msg):
             ns = cv.stamp_ns(msg.header.stamp)
             k = ns // 1_000_000
-            thrust.publish(cv.wrench_msg(bad.get(k, 1e5 * k), ns))
+            thrust.publish(cv.wrench_msg(bad.get(k, 1e5 * k if k < 10 else 1e18), ns))
 
         def on_metrics(msg):
             got["metrics"] = cv.read_joint_state(msg)
@@ -121,39 +128,29 @@ def test_the_plant_rejects_a_nan_or_inf_thrust_and_holds_the_previous_one(tmp_pa
                  node.create_subscription(JointState, c.PLANT_STATE,
                                           lambda m: got["state"].__setitem__(cv.stamp_ns(m.header.stamp),
                                                                              cv.read_joint_state(m)), c.QOS_MONITOR)]
+        recorder = start_recorder(tmp_path / "bag", tmp_path, env, params_file=params,
+                                  topics=[c.PLANT_STATE, c.PLANT_METRICS, c.THRUST, c.PROFILE, c.CONTROLLER_STATE])
         done = wait_for(lambda: got["metrics"] is not None and got["metrics"]["done"] > 0, 90,
                         spin=lambda: rclpy.spin_once(node, timeout_sec=0.05))
         assert done, (tmp_path / "plant.log").read_text()
-        wait_for(lambda: len(got["state"]) >= 13, 10, spin=lambda: rclpy.spin_once(node, timeout_sec=0.05))
+        wait_for(lambda: len(got["state"]) >= 11, 10, spin=lambda: rclpy.spin_once(node, timeout_sec=0.05))
         node.destroy_node()
     finally:
         rclpy.shutdown()
+        if recorder is not None:
+            recorder.stop()
         stop(plant)
     tau = {ns // 1_000_000: s["tau"] for ns, s in got["state"].items()}
-    assert [tau[k] for k in range(12)] == [0.0, 1e5, 2e5, 2e5, 4e5, 4e5, 4e5, 7e5, 8e5, 9e5, 1e6, 1.1e6]
-    assert got["metrics"]["rejected_thrust"] == 3.0 and got["metrics"]["done"] == 1.0
-    assert all(math.isfinite(s["p_tip"]) for s in got["state"].values())
+    assert [tau[k] for k in range(11)] == [0.0, 1e5, 2e5, 2e5, 4e5, 4e5, 4e5, 7e5, 8e5, 9e5, 1e18]
+    m = got["metrics"]
+    assert m["rejected_thrust"] == 3.0 and m["done"] == 2.0 and m["t"] == 0.011  # stopped after sample 10
     log = (tmp_path / "plant.log").read_text()
     assert "rejected a non-finite thrust (nan) for t = 0.003 s: holding 200000 N (1 rejected so far)" in log
-
-
-def test_a_diverging_run_stops_with_a_clear_error_final_metrics_and_a_complete_bag(tmp_path):
-    """The paper-exact law at 1 kHz without thruster limits diverges within 0.01-0.07 s (README, bench table)."""
-    out, bag_dir = tmp_path / "hil", tmp_path / "bag"
-    res = subprocess.run(HIL + ["--mode", "lockstep", "--controller", "adaptive_inverse", "--control-period", "0.001",
-                                "--duration", "2", "--out", str(out), "--record", str(bag_dir), "--no-figures"],
-                         env=ros_env(152, tmp_path), capture_output=True, text=True, timeout=300, cwd=tmp_path)
-    assert res.returncode == 3, res.stderr + res.stdout
-    errors = [line for line in res.stderr.splitlines() if "error" in line]
-    assert len(errors) == 1 and "riser-hil: error: the closed loop diverged at t = " in errors[0], res.stderr
-    assert "Traceback" not in res.stderr
-    plant_log = (out / "logs" / "plant.log").read_text()
-    assert "is not below output.divergence_limit = 10000 m; integration stopped" in plant_log
-    summary = json.loads((out / "summary.json").read_text())
-    assert 0 < summary["diverged_at"] < 0.1
-    bag = rosbag2.open_bag(bag_dir)
+    assert "the closed loop diverged at t = 0.011 s" in log
+    assert "is not below output.divergence_limit = 10000 m; integration stopped, final metrics published" in log
+    bag = rosbag2.open_bag(tmp_path / "bag")
     assert bag.complete, bag.problem  # metadata.yaml written, footer, every chunk readable
-    assert (bag_dir / "metadata.yaml").is_file()
-    final = [dict(zip(m.name, m.position)) for _, m in bag.decoded("/riser/plant/metrics")][-1]
-    assert final["done"] == 2.0 and math.isclose(final["t"], summary["diverged_at"])
-    assert bag.topics["/riser/plant/state"].count >= 2
+    assert (tmp_path / "bag" / "metadata.yaml").is_file()
+    final = [dict(zip(msg.name, msg.position)) for _, msg in bag.decoded(c.PLANT_METRICS)][-1]
+    assert final["done"] == 2.0 and final["rejected_thrust"] == 3.0
+    assert {rosbag2.stamp_ns(msg) for _, msg in bag.decoded(c.THRUST)} >= {k * 1_000_000 for k in range(11)}

@@ -33,7 +33,7 @@ class FaultReporter:
         return bool(self.index)
 
     def publish(self, ns: int) -> None:
-        count = self.faults.arrays.count
+        count = self.faults.arrays.applied
         msg = cv.joint_state(self.names, [1.0 if i in self.active else 0.0 for i in self.index], ns)
         msg.velocity = [float(count[i]) for i in self.index]
         self.pub.publish(msg)
@@ -50,7 +50,7 @@ class FaultReporter:
             log.warn(f"fault f{i + 1} active from t = {ns / 1e9:g} s: {self.faults.faults[i]['target']} "
                      f"{self.faults.faults[i]['type']}")
         for i in sorted(self.active - now):
-            log.info(f"fault f{i + 1} ended at t = {ns / 1e9:g} s ({int(self.faults.arrays.count[i])} samples)")
+            log.info(f"fault f{i + 1} ended at t = {ns / 1e9:g} s ({int(self.faults.arrays.applied[i])} samples)")
         self.active = now
         self.publish(ns)
 

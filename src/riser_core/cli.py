@@ -127,6 +127,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .outputs import prepare_output_dir
 
     params = resolve_params(args)
+    Scenario(params, args.duration)  # every parameter checked before the output folder is made
     prepare_output_dir(args.out)
     label = str(params["control.controller"])
     result = _run_one(params, args.duration, args.out, label, not args.no_figures)
@@ -166,6 +167,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     base = resolve_params(args)
     results: dict[str, Result] = {}
     diverged = []
+    for label, overrides in COMPARE_RUNS.items():  # every run's parameters checked before the output folder is made
+        Scenario(merge(base, overrides, f"compare {label}"), args.duration)
     prepare_output_dir(args.out)
     for label, overrides in COMPARE_RUNS.items():
         print(f"[{len(results) + 1}/{len(COMPARE_RUNS)}] {label}", file=sys.stderr, flush=True)

@@ -68,7 +68,7 @@ class FaultArrays(NamedTuple):
 
     table: np.ndarray  # (n, N_COLS) float64: target index, kind id, k_start, k_end (exclusive), parameter
     state: np.ndarray  # (n,) float64: the value a stuck fault holds (set at its first sample)
-    count: np.ndarray  # (n,) int64: samples the fault was applied to
+    applied: np.ndarray  # (n,) int64: samples the fault was applied to
     hist: np.ndarray  # (3, L) float64: the true sensor readings of the last L samples (ring, index k % L)
     work: np.ndarray  # (3,) float64: scratch for the readings being faulted
     seed: np.ndarray  # (1,) uint64
@@ -125,7 +125,7 @@ def apply_sensor_faults(fa, k, y0, y1, y3):
         if kind == K_OFF:
             w[tgt] = np.nan
         elif kind == K_STUCK:
-            if fa.count[i] == 0:
+            if fa.applied[i] == 0:
                 fa.state[i] = w[tgt]
             w[tgt] = fa.state[i]
         elif kind == K_BIAS:
@@ -139,7 +139,7 @@ def apply_sensor_faults(fa, k, y0, y1, y3):
         elif kind == K_INTERMITTENT:
             if uniform01(seed, k, i, 0) <= par:
                 w[tgt] = np.nan
-        fa.count[i] += 1
+        fa.applied[i] += 1
     return w[0], w[1], w[2]
 
 
@@ -152,14 +152,14 @@ def apply_thruster_fault(fa, k, tau):
             continue
         kind = int(tab[i, F_KIND])
         if kind == K_T_STUCK:
-            if fa.count[i] == 0:
+            if fa.applied[i] == 0:
                 fa.state[i] = tau
             tau = fa.state[i]
         elif kind == K_T_LOSS:
             tau = tau * (1.0 - tab[i, F_PARAM])
         else:  # K_T_OFF
             tau = 0.0
-        fa.count[i] += 1
+        fa.applied[i] += 1
     return tau
 
 
@@ -254,7 +254,9 @@ def read_file(path: str | Path) -> tuple[int, list[dict[str, Any]]]:
     try:
         doc = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise FaultError(f"{p}: not valid YAML ({str(exc).splitlines()[0]})") from None
+        from .params import yaml_reason
+
+        raise FaultError(f"{p}: not valid YAML ({yaml_reason(exc)})") from None
     return parse(doc, str(p))
 
 
@@ -345,7 +347,7 @@ class Faults:
         """Every fault as summary.json lists it: the file's entry, its first and end sample, samples applied."""
         t = self.arrays.table
         return [{**f, "label": label(f), "k_start": int(t[i, F_K0]),
-                 "k_end": None if f["end"] is None else int(t[i, F_K1]), "samples_applied": int(self.arrays.count[i])}
+                 "k_end": None if f["end"] is None else int(t[i, F_K1]), "samples_applied": int(self.arrays.applied[i])}
                 for i, f in enumerate(self.faults)]
 
     def warm_up(self) -> None:

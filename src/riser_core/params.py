@@ -53,6 +53,13 @@ def _ros_section(doc: Any, source: str) -> Mapping[str, Any]:
     return _flatten(doc)
 
 
+def yaml_reason(exc: yaml.YAMLError) -> str:
+    """A YAML error in one line: what and where (PyYAML's own message spans several lines)."""
+    problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+    mark = getattr(exc, "problem_mark", None)
+    return f"{problem} at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else problem
+
+
 def read_yaml(path: Union[str, Path]) -> Params:
     """Read a parameter file (ROS 2 format or plain nested mapping) into flat dotted keys."""
     p = Path(path)
@@ -63,7 +70,7 @@ def read_yaml(path: Union[str, Path]) -> Params:
     try:
         doc = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{p}: not valid YAML ({exc.__class__.__name__}: {exc})") from exc
+        raise ConfigError(f"{p}: not valid YAML ({yaml_reason(exc)})") from None
     if doc is None:
         return {}
     return dict(_ros_section(doc, str(p)))
@@ -84,7 +91,12 @@ def _coerce(key: str, value: Any, default: Any) -> Value:
             return value.lower() == "true"
         raise ConfigError(f"{key}: expected true or false, got {value!r}")
     if kind is int:
-        if isinstance(value, bool) or not (isinstance(value, int) or (isinstance(value, str) and value.strip().lstrip("-").isdigit())):
+        if isinstance(value, str):
+            try:
+                return int(value.strip())
+            except ValueError:
+                raise ConfigError(f"{key}: expected an integer, got {value!r}") from None
+        if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(f"{key}: expected an integer, got {value!r}")
         return int(value)
     if kind is float:
@@ -99,7 +111,11 @@ def _coerce(key: str, value: Any, default: Any) -> Value:
         return out
     if kind is list:
         if isinstance(value, str):
-            value = yaml.safe_load(value if value.strip().startswith("[") else f"[{value}]")
+            try:
+                value = yaml.safe_load(value if value.strip().startswith("[") else f"[{value}]")
+            except yaml.YAMLError as exc:
+                raise ConfigError(f"{key}: expected a list of numbers such as [1.0, 2.0], got {value!r} "
+                                  f"({yaml_reason(exc)})") from None
         if not isinstance(value, list):
             raise ConfigError(f"{key}: expected a list of numbers, got {value!r}")
         return [_coerce(f"{key}[{i}]", v, 0.0) for i, v in enumerate(value)]
@@ -130,7 +146,7 @@ def merge(base: Params, updates: Mapping[str, Any], source: str) -> Params:
         if key not in base:
             close = sorted(k for k in base if k.split(".")[-1] == key.split(".")[-1] or k.startswith(key.split(".")[0] + "."))
             hint = f"; keys in that group: {', '.join(close[:12])}" if close else ""
-            raise ConfigError(f"{source}: unknown parameter '{key}'{hint}")
+            raise ConfigError(f"{source}: unknown parameter {key!r}{hint}")
         out[key] = _coerce(key, value, base[key])
     return out
 

@@ -6,6 +6,7 @@ the controller computes gamma_k, the actuator applies tau_k = B(gamma_k), and ta
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 import time
@@ -88,7 +89,7 @@ class Result:
     metrics: Metrics
     wall_time: float
     diverged_at: Optional[float] = None  # time at which the state stopped being finite, if it did
-    faults: list = field(default_factory=list)  # faults.Faults.summary(): the faults injected, samples applied
+    faults: list = dataclasses.field(default_factory=list)  # faults.Faults.summary(): the faults injected, samples applied
 
     def column(self, name: str) -> np.ndarray:
         return self.trace[:, self.columns.index(name)]

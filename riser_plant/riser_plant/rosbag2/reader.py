@@ -134,7 +134,11 @@ def open_bag(path: Path | str) -> Bag:
             meta = yaml.safe_load(meta_path.read_text())["rosbag2_bagfile_information"]
         except Exception as exc:
             raise BagError(f"{meta_path} is not a rosbag2 metadata file ({type(exc).__name__})") from None
+        if not isinstance(meta, dict):
+            raise BagError(f"{meta_path} is not a rosbag2 metadata file (rosbag2_bagfile_information is not a mapping)")
         custom = meta.get("custom_data") or {}
+        if not isinstance(custom, dict):
+            raise BagError(f"{meta_path}: custom_data is not a mapping")
     records, state = _records(file)
     topics: dict[str, Topic] = {}
     by_id: dict[int, Topic] = {}
