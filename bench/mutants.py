@@ -30,7 +30,7 @@ COPY = ("src", "riser_msgs_py", "riser_plant", "riser_controller", "tests", "bag
 FAST_TESTS = ("tests/test_laws.py", "tests/test_backlash.py", "tests/test_controllers.py", "tests/test_drivers.py",
               "tests/test_fd_validation.py", "tests/test_energy.py", "tests/test_loads.py", "tests/test_convert.py",
               "tests/test_metrics.py", "tests/test_thruster.py", "tests/test_hil_controller.py",
-              "tests/test_registry.py")
+              "tests/test_registry.py", "tests/test_faults.py")
 SLOW = "not boundscheck and not recompiles"  # the two subprocess-compiling registry tests
 
 
@@ -46,6 +46,7 @@ class Mutant:
 
 K, L, A, P = "src/riser_core/kernels.py", "src/riser_core/laws.py", "src/riser_core/actuator.py", "src/riser_core/plant.py"
 CV = "riser_msgs_py/riser_msgs_py/convert.py"
+F = "src/riser_core/faults.py"
 MUTANTS = (
     # ---- controller laws ----
     Mutant("beta_dropped_14", "laws", L, "lam * beta * alpha  # (14)", "lam * alpha  # (14)",
@@ -120,6 +121,15 @@ MUTANTS = (
     Mutant("rms_abs", "metrics", K, "rms_sum += p[N] * p[N] * dt", "rms_sum += abs(p[N]) * dt",
            "RMS accumulates abs(p) instead of p^2"),
     Mutant("band_twice", "metrics", K, "if tip > band:", "if tip > 2.0 * band:", "settle time uses twice the band"),
+    # ---- fault injection (issue 10) ----
+    Mutant("fault_bias_sign", "faults", F, "w[tgt] = w[tgt] + par\n", "w[tgt] = w[tgt] - par\n",
+           "sensor bias fault applied with the wrong sign"),
+    Mutant("fault_delay_off_by_one", "faults", F, "hist[tgt, max(k - int(par), 0) % L]",
+           "hist[tgt, max(k - int(par) + 1, 0) % L]", "sensor delay fault one sample short (n - 1 samples)"),
+    Mutant("fault_noise_counter", "faults", F, "par * gaussian(seed, k, i)", "par * gaussian(seed, fa.applied[i], i)",
+           "noise drawn by the count of draws instead of the sample index (not reproducible from the sample)"),
+    Mutant("fault_loss_fraction", "faults", F, "tau = tau * (1.0 - tab[i, F_PARAM])", "tau = tau * tab[i, F_PARAM]",
+           "thruster loss delivers the lost fraction instead of what remains"),
     # ---- messages ----
     Mutant("shear_force_unit", "message", CV, "msg.vector.y = float(EI * shear3)", "msg.vector.y = float(shear3)",
            "/riser/sensors/shear vector.y in 1/m^2 instead of N (EI p''')"),
