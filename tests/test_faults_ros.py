@@ -68,6 +68,14 @@ def test_a_faults_file_gives_the_headless_run_in_lockstep_bit_for_bit_and_is_rep
     assert {ns: pos for ns, _, pos, _ in thruster}[2_000_000_000] == [1.0, 1.0]
     assert max(r[3] for r in sensor)[:4] == [100.0, 280.0, 170.0, 150.0]
     assert max(r[3] for r in thruster) == [200.0, 40.0]
+    # riser-bag export lists them too, from the recorded reports
+    from riser_plant.bag_cli import main as riser_bag
+
+    assert riser_bag(["export", str(bag_dir), "--out", str(tmp_path / "exp"), "--no-figures"]) == 0
+    exported = json.loads((tmp_path / "exp" / "summary.json").read_text())["faults"]
+    assert [(f["label"].split(":")[0], f["samples_applied"]) for f in exported] == [
+        ("f1", 100), ("f2", 280), ("f3", 170), ("f4", 150), ("f5", 200), ("f6", 40)]
+    assert exported[0]["label"] == "f1: displacement bias 0.25 m from 0.5 s to 1.5 s"
 
 
 def plant_params(tmp_path: Path, **extra) -> Path:

@@ -128,12 +128,29 @@ def export_run(bag: rosbag2.Bag, out: Path, figures: bool) -> list[Path]:
     params = read_yaml(bag.params_file) if bag.params_file else {}
     result = assemble(rosbag2.run_rows(bag), params, rosbag2.profile_positions(bag), wall=float("nan"))
     label = f"bag {bag.folder.name}"
+    result.faults = recorded_faults(bag)
     paths = list(write_outputs(result, out, label, {"source_bag": str(bag.folder)}).values())
     if figures:
         from riser_core.figures import run_figures
 
         paths += run_figures(result, out, label)
     return paths
+
+
+def recorded_faults(bag: rosbag2.Bag) -> list[dict]:
+    """The faults the plant and the actuator reported on /riser/faults: label and the samples applied (latest)."""
+    from riser_msgs_py import contract as c
+
+    counts: dict[str, float] = {}
+    if c.FAULTS in bag.topics:
+        for _, m in bag.decoded(c.FAULTS):
+            for name, n in zip(m.name, m.velocity):
+                counts[name] = max(counts.get(name, 0.0), float(n))
+    def order(name: str) -> int:  # "f<i>: ...", in the faults file's order
+        head = name.split(":", 1)[0][1:]
+        return int(head) if head.isdigit() else 0
+
+    return [{"label": name, "samples_applied": int(counts[name])} for name in sorted(counts, key=order)]
 
 
 def cmd_recover(args: argparse.Namespace) -> int:

@@ -266,7 +266,7 @@ def _first_sample(t: float, period: float) -> int:
 
 
 def label(f: Mapping[str, Any]) -> str:
-    """A fault in one short phrase, e.g. 'displacement bias 0.5 m'."""
+    """A fault in one short phrase, e.g. 'displacement bias 0.5 m from 2 s to 4 s'."""
     param = (SENSOR_TYPES if f["target"] != THRUSTER else THRUSTER_TYPES)[f["type"]][1]
     value = ""
     if param == "value" or param == "std":
@@ -275,8 +275,8 @@ def label(f: Mapping[str, Any]) -> str:
         value = f" {f[param]} samples"
     elif param is not None:
         value = f" {f[param]:g}"
-    end = "end" if f["end"] is None else f"{f['end']:g} s"
-    return f"{f['target']} {f['type']}{value} [{f['start']:g} s, {end})"
+    end = "" if f["end"] is None else f" to {f['end']:g} s"
+    return f"{f['target']} {f['type']}{value} from {f['start']:g} s{end}"  # no comma: it is a CSV column in exports
 
 
 class Faults:
