@@ -51,6 +51,7 @@ def test_a_faults_file_gives_the_headless_run_in_lockstep_bit_for_bit_and_is_rep
     assert [f["samples_applied"] for f in summary["faults"]] == [f["samples_applied"] for f in faulted.faults]
     assert [f["samples_applied"] for f in faulted.faults] == [100, 280, 170, 150, 200, 40]  # [start, end) / 10 ms
     assert (out / "faults.yaml").read_text() == FAULTS  # the run's own copy, which the nodes loaded
+    assert "fault injected: displacement scale 0.9 from 1 s to 2.5 s: 150 samples" in res.stdout
     # onsets and ends in the node logs
     plant_log, act_log = (out / "logs" / "plant.log").read_text(), (out / "logs" / "backlash_actuator.log").read_text()
     assert "fault f1 active from t = 0.5 s" in plant_log and "fault f1 ended at t = 1.5 s (100 samples)" in plant_log

@@ -53,6 +53,13 @@ class FaultReporter:
             log.info(f"fault f{i + 1} ended at t = {ns / 1e9:g} s ({int(self.faults.arrays.applied[i])} samples)")
         self.active = now
         self.publish(ns)
+        diag = getattr(self.node, "diag", None)  # riser_msgs_py.diagnostics.Diagnostics, where the node has one
+        if diag is not None:
+            diag.set("faults_active", ", ".join(f"f{i + 1}" for i in sorted(now)) or "none")
+            if now:
+                diag.hold("faults", 1, f"{len(now)} fault(s) injected")  # WARN while a fault is active
+            else:
+                diag.release("faults")
 
     def final(self, ns: int) -> None:
         """At the end of a run: the final counts."""

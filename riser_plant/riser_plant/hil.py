@@ -331,6 +331,8 @@ def report(result: Result, mon: Monitor, args: argparse.Namespace, out: Path, wa
           f"p(w,end) = {m.final_p_tip:.3f} m, max |tau| = {m.max_abs_tau:.3e} N; late samples "
           f"{int(lat.get('late_samples', 0))}, latency p50 {1e3 * lat.get('latency_p50', np.nan):.3f} ms, "
           f"p99 {1e3 * lat.get('latency_p99', np.nan):.3f} ms; start-up {startup['startup_s']:.2f} s")
+    for f in result.faults:
+        print(f"fault injected: {f['label']}: {f['samples_applied']} samples")
     print(f"results in {out}/ (trace.csv, summary.json, field.npz, params.yaml, logs/"
           f"{', *.png' if not args.no_figures else ''}){f'; bag in {args.record}' if args.record else ''}")
 

@@ -213,6 +213,10 @@ class PlantNode(Node):
                 self.get_logger().error(f"rejected a non-finite thrust ({tau}) for t = {ns / 1e9:g} s: holding "
                                         f"{self.tau:g} N ({self.rejected} rejected so far)")
             tau = self.tau
+            diag = getattr(self, "diag", None)  # riser_msgs_py.diagnostics.Diagnostics, where the node has one
+            if diag is not None:
+                diag.count("rejected_thrust")
+                diag.raise_level(2, "rejected a non-finite thrust")
         sent = self.sent_wall.pop(ns, None)
         if sent is not None and ns > 0:  # sample 0 waits for discovery: not a steady-state latency
             self.latency.add(time.monotonic() - sent)
