@@ -38,7 +38,7 @@ def cases(tmp: Path) -> list[tuple[str, list[str], str]]:
     bad_yaml = tmp / "bad.yaml"
     bad_yaml.write_text("faults: [\n")
     noise = tmp / "noise.mcap"
-    noise.write_bytes(b"\x00garbage" * 10)
+    noise.write_bytes(b"\x00garbage\xff\xfe" * 10)
     run = ["run", "--controller", "none", "--duration", "0.1"]
     out = ["--out", str(tmp / "o")]
     return [
@@ -52,6 +52,9 @@ def cases(tmp: Path) -> list[tuple[str, list[str], str]]:
         ("riser-sim", [*run, *out, "--set", "riser.EI"], "expected key=value"),
         ("riser-sim", [*run, *out, "--params", str(tmp / "missing.yaml")], "cannot read parameter file"),
         ("riser-sim", [*run, *out, "--params", str(bad_yaml)], "not valid YAML"),
+        ("riser-sim", [*run, *out, "--params", str(noise)], "cannot read parameter file"),
+        ("riser-sim", [*run, *out, "--params", str(tmp)], "cannot read parameter file"),
+        ("riser-sim", [*run, *out, "--faults", str(noise)], "cannot read faults file"),
         ("riser-sim", ["run", "--controller", "none", "--duration", "-1", *out], "duration must be a positive number"),
         ("riser-sim", ["params", "--set", "nokey=1"], "unknown parameter 'nokey'"),
         ("riser-sim", ["run", "--duration", "x", *out], "argument --duration: invalid float value"),

@@ -65,8 +65,8 @@ def read_yaml(path: Union[str, Path]) -> Params:
     p = Path(path)
     try:
         text = p.read_text()
-    except OSError as exc:
-        raise ConfigError(f"cannot read parameter file {p}: {exc.strerror}") from exc
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"cannot read parameter file {p}: {getattr(exc, 'strerror', None) or 'not a text file'}") from None
     try:
         doc = yaml.safe_load(text)
     except yaml.YAMLError as exc:
