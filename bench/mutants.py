@@ -30,7 +30,7 @@ COPY = ("src", "riser_msgs_py", "riser_plant", "riser_controller", "tests", "bag
 FAST_TESTS = ("tests/test_laws.py", "tests/test_backlash.py", "tests/test_controllers.py", "tests/test_drivers.py",
               "tests/test_fd_validation.py", "tests/test_energy.py", "tests/test_loads.py", "tests/test_convert.py",
               "tests/test_metrics.py", "tests/test_thruster.py", "tests/test_hil_controller.py",
-              "tests/test_registry.py", "tests/test_gains.py")
+              "tests/test_registry.py", "tests/test_gains.py", "tests/test_faults.py")
 SLOW = "not boundscheck and not recompiles"  # the two subprocess-compiling registry tests
 
 
@@ -50,6 +50,7 @@ DS = "src/riser_core/design.py"
 CV = "riser_msgs_py/riser_msgs_py/convert.py"
 MT, SEAM_PY = "riser_plant/riser_plant/modbus_thruster.py", "riser_plant/riser_plant/seam.py"
 SEAM = "tests/conformance/test_seam.py::"
+F = "src/riser_core/faults.py"
 MUTANTS = (
     # ---- controller laws ----
     Mutant("beta_dropped_14", "laws", L, "lam * beta * alpha  # (14)", "lam * alpha  # (14)",
@@ -131,6 +132,15 @@ MUTANTS = (
            "denom = xi * plant.T * iota1", "(54) without iota under the root (the printed typo) by default"),
     Mutant("design_omega1_sign", "design", DS, "+ psi * rho / 2.0  # (45)", "- psi * rho / 2.0  # (45)",
            "(45): sign of psi rho/2 in omega1 flipped"),
+    # ---- fault injection (issue 10) ----
+    Mutant("fault_bias_sign", "faults", F, "w[tgt] = w[tgt] + par\n", "w[tgt] = w[tgt] - par\n",
+           "sensor bias fault applied with the wrong sign"),
+    Mutant("fault_delay_off_by_one", "faults", F, "hist[tgt, max(k - int(par), 0) % L]",
+           "hist[tgt, max(k - int(par) + 1, 0) % L]", "sensor delay fault one sample short (n - 1 samples)"),
+    Mutant("fault_noise_counter", "faults", F, "par * gaussian(seed, k, i)", "par * gaussian(seed, fa.applied[i], i)",
+           "noise drawn by the count of draws instead of the sample index (not reproducible from the sample)"),
+    Mutant("fault_loss_fraction", "faults", F, "tau = tau * (1.0 - tab[i, F_PARAM])", "tau = tau * tab[i, F_PARAM]",
+           "thruster loss delivers the lost fraction instead of what remains"),
     # ---- messages ----
     Mutant("shear_force_unit", "message", CV, "msg.vector.y = float(EI * shear3)", "msg.vector.y = float(shear3)",
            "/riser/sensors/shear vector.y in 1/m^2 instead of N (EI p''')"),

@@ -65,6 +65,7 @@ def cmd_record(args: argparse.Namespace) -> int:
 
     if args.bag.exists():
         raise rosbag2.BagError(f"{args.bag} exists already; a bag is never overwritten: choose a new path")
+    rosbag2.check_bag_parent(args.bag, "record BAG")
     rosbag2.select_topics(recorder_node.RECORDABLE, args.topics, args.exclude)
     if args.params is not None and not args.params.is_file():
         raise rosbag2.BagError(f"--params {args.params}: no such file")
@@ -102,8 +103,10 @@ def cmd_info(args: argparse.Namespace) -> int:
 def cmd_export(args: argparse.Namespace) -> int:
     """A CSV per topic; for a recorded riser-hil run also its trace.csv, summary.json, field.npz and figures,
     assembled exactly as riser-hil assembles them live (riser_plant.assemble)."""
+    from riser_core.outputs import prepare_output_dir
     from riser_msgs_py import contract as c
 
+    prepare_output_dir(args.out)  # an unusable --out fails before the bag is read
     bag = rosbag2.open_bag(args.bag)
     topics = rosbag2.select_topics(list(bag.topics), args.topics, args.exclude)
     if bag.problem:
@@ -125,12 +128,29 @@ def export_run(bag: rosbag2.Bag, out: Path, figures: bool) -> list[Path]:
     params = read_yaml(bag.params_file) if bag.params_file else {}
     result = assemble(rosbag2.run_rows(bag), params, rosbag2.profile_positions(bag), wall=float("nan"))
     label = f"bag {bag.folder.name}"
+    result.faults = recorded_faults(bag)
     paths = list(write_outputs(result, out, label, {"source_bag": str(bag.folder)}).values())
     if figures:
         from riser_core.figures import run_figures
 
         paths += run_figures(result, out, label)
     return paths
+
+
+def recorded_faults(bag: rosbag2.Bag) -> list[dict]:
+    """The faults the plant and the actuator reported on /riser/faults: label and the samples applied (latest)."""
+    from riser_msgs_py import contract as c
+
+    counts: dict[str, float] = {}
+    if c.FAULTS in bag.topics:
+        for _, m in bag.decoded(c.FAULTS):
+            for name, n in zip(m.name, m.velocity):
+                counts[name] = max(counts.get(name, 0.0), float(n))
+    def order(name: str) -> int:  # "f<i>: ...", in the faults file's order
+        head = name.split(":", 1)[0][1:]
+        return int(head) if head.isdigit() else 0
+
+    return [{"label": name, "samples_applied": int(counts[name])} for name in sorted(counts, key=order)]
 
 
 def cmd_recover(args: argparse.Namespace) -> int:

@@ -48,6 +48,7 @@ class SeamNode(LifecycleNode):
         self.watchdog = None
         self.last_command_wall = 0.0
         self.last_stamp = -1  # the newest stamp applied [ns]
+        self.command_stamp = -1  # the stamp of the command apply() is handling [ns]
         self.last_tau = 0.0  # the thrust in force [N]: the answer to re-sent, stale and refused commands
         self.tripped = False
         self.commands = 0
@@ -152,6 +153,7 @@ class SeamNode(LifecycleNode):
             self.diag.release("watchdog")
             self.get_logger().info("commands resumed")
         if ns > self.last_stamp:  # a new command: applied once; a re-sent (or stale) one: answered again
+            self.command_stamp = ns  # the stamp of the command being applied (apply may need its sample)
             self.last_tau = self.apply(gamma)
             self.last_stamp = ns
             self.commands += 1

@@ -169,6 +169,8 @@
       reconnect_timeout: 5.0    # driver: link down for this long -> lifecycle error, zero thrust [s]
       drive_tick: 0.001         # drive: the thruster model advances every tick of wall time [s]
       drive_timeout: 0.3        # drive: heartbeat unchanged for this long -> thruster stopped [s]
+    faults:
+      file: ""          # a faults file (README "Fault injection"): sensor and thruster faults in simulation time; "" = none
     output:
       period: 0.05      # trace and field sample period [s]
       band: 1.0         # settling band on |p(w,t)| [m]
