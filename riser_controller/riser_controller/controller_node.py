@@ -2,21 +2,33 @@
 
 Collects the three sensor topics of one sample (matched exactly by stamp), runs the selected controller
 (`control.controller`, the same names as `riser-sim`; backward differences, adaptive laws and the backlash
-inverse are riser_core's), and publishes the command gamma stamped with the sample time. A sample seen
-again (the plant re-sends after a timeout) is answered with the same command, not recomputed.
+inverse are riser_core's), and publishes the command gamma stamped with the sample time (header.frame_id = this node's name, the
+command source the actuator's arbitration checks). A sample seen again (the plant re-sends after a timeout)
+is answered with the same command, not recomputed.
+
+Inputs are guarded (riser_core.guards.InputGuard, `guard.*` parameters): a sample with a NaN or inf value, an
+out-of-order or duplicate stamp never reaches the law; neither does silence: once no complete sample has come
+for guard.stale_timeout (wall), every incomplete sample whose live sensors are in is answered. Those samples
+get the safe command (hold the last good command, or ramp it to zero); each episode is logged once (WARN)
+and held on /diagnostics; the first good sample after a gap resumes the law with its differences bridged.
 """
 from __future__ import annotations
 
+import time
+
 from geometry_msgs.msg import PointStamped, Vector3Stamped, WrenchStamped
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from riser_core.controllers import Controller
+from riser_core.guards import GuardConfig, InputGuard, Verdict, bridge_gap
 from riser_core.layouts import CONTROLLER_SIGNALS
 from riser_core.simulation import steps_in
 from riser_msgs_py import contract as c
 from riser_msgs_py import convert as cv
 from riser_msgs_py import monitoring as mon
+from riser_msgs_py.diagnostics import WARN, Diagnostics
 from riser_msgs_py.node_utils import load_params, refuse_runtime_changes, run_node, startup, warm_up
 
 
@@ -34,32 +46,50 @@ class ControllerNode(Node):
             self.out_every_ns = cv.seconds_to_ns(n_out * dt)
             duration = float(params["hil.duration"])
             self.last_sample_ns = cv.seconds_to_ns(duration) - self.period_ns if duration > 0 else -1
+            self.guard = InputGuard(GuardConfig.from_params(params, self.period_ns))
         refuse_runtime_changes(self)
+        self.diag = Diagnostics(self)
         self.pending: dict[int, list] = {}  # stamp -> [p(w), p'(w), p'''(w)] as they arrive
         self.last_ns = -1
         self.last_command = 0.0
         self.max_abs_gamma = 0.0
         self.pub_cmd = self.create_publisher(WrenchStamped, c.COMMAND, c.QOS_CONTROL)
         self.msg_cmd = cv.wrench_msg(0.0, 0)  # reused: publish serialises it
+        self.msg_cmd.header.frame_id = self.get_name()  # the command source (riser_plant.arbitration)
         self.pub_state = self.create_publisher(JointState, c.CONTROLLER_STATE, c.QOS_MONITOR)
         self.create_subscription(PointStamped, c.SENSOR_DISPLACEMENT, lambda m: self.on_signal(m.header.stamp, 0, m.point.x), c.QOS_CONTROL)
         self.create_subscription(Vector3Stamped, c.SENSOR_SLOPE, lambda m: self.on_signal(m.header.stamp, 1, m.vector.x), c.QOS_CONTROL)
         self.create_subscription(Vector3Stamped, c.SENSOR_SHEAR, lambda m: self.on_signal(m.header.stamp, 2, m.vector.x), c.QOS_CONTROL)
-        self.get_logger().info(f"controller {self.controller.name} at {self.period_ns / 1e9:g} s")
+        steady = Clock(clock_type=ClockType.STEADY_TIME)  # wall time, also in lockstep (use_sim_time)
+        self.create_timer(self.guard.cfg.stale_timeout / 4, self.check_stale, clock=steady)
+        self.get_logger().info(f"controller {self.controller.name} at {self.period_ns / 1e9:g} s; "
+                               f"{self.guard.cfg.describe()}")
 
     def on_signal(self, msg_stamp, index: int, value: float) -> None:
         ns = cv.stamp_ns(msg_stamp)
+        now = time.monotonic()
+        self.guard.sensor_seen(index, now)
         slot = self.pending.setdefault(ns, [None, None, None])
         slot[index] = value
         if any(v is None for v in slot):
+            if ns > self.guard.last_answered_ns and self.guard.answerable(slot, now):
+                self.answer_unguarded(ns, Verdict(False, "stale", 0))  # a sensor is silent: safe command
             return
         del self.pending[ns]
-        if ns <= self.last_ns:  # a re-sent sample: answer it again, unchanged
-            self.pub_cmd.publish(cv.set_wrench(self.msg_cmd, self.last_command, ns))
+        verdict = self.guard.check(ns, *slot, now)
+        if not verdict.accept:  # never reaches the law: answered with the command in force or the safe one
+            self.answer_unguarded(ns, verdict)
             return
         for old in [s for s in self.pending if s < ns]:  # incomplete older samples will never complete
             del self.pending[old]
+        if verdict.gap > 1:  # good input after a gap: differences over the time actually elapsed
+            bridge_gap(self.controller.kind, self.controller.gains, self.controller.state, *slot, verdict.gap)
         gamma = self.controller.update(*slot)
+        ended = self.guard.commanded(ns, gamma)
+        if ended is not None:
+            self.get_logger().info(f"inputs good again at t = {ns / 1e9:.6f} s after {ended.rejected} rejected "
+                                   f"sample(s) ({ended.reason}); gap {verdict.gap} sample(s), law resumed")
+            self.diag.release("guard")
         self.last_ns, self.last_command = ns, gamma
         self.max_abs_gamma = max(self.max_abs_gamma, abs(gamma))
         self.pub_cmd.publish(cv.set_wrench(self.msg_cmd, gamma, ns))
@@ -67,6 +97,51 @@ class ControllerNode(Node):
             snap = self.controller.snapshot()  # gamma and the logged state: monitoring.CONTROLLER_STATE_FIELDS
             values = [*(snap[f] for f in CONTROLLER_SIGNALS), self.max_abs_gamma]
             self.pub_state.publish(cv.joint_state(mon.CONTROLLER_STATE_FIELDS, values, ns))
+
+    def answer_unguarded(self, ns: int, verdict: Verdict) -> None:
+        """Answer a sample the law does not run on (guards.InputGuard.answer), count and report it."""
+        was_ok = self.guard.episode is None
+        gamma = self.guard.answer(ns, verdict)
+        if verdict.reason == "stale":  # answered in place of an incomplete sample: forget the older ones
+            for old in [s for s in self.pending if s <= ns]:
+                del self.pending[old]
+        self.report_counts()
+        if verdict.reason != "duplicate":
+            self.last_ns, self.last_command = max(self.last_ns, ns), gamma
+        self.pub_cmd.publish(cv.set_wrench(self.msg_cmd, gamma, ns))
+        if was_ok and self.guard.episode is not None:
+            self.report_episode(ns)
+
+    def report_episode(self, ns: int) -> None:
+        ep = self.guard.episode
+        assert ep is not None
+        what = {"nonfinite": "a NaN or inf sensor value", "out_of_order": "an out-of-order stamp",
+                "stale": f"no complete sample for {self.guard.cfg.stale_timeout:g} s"}[ep.reason]
+        safe = ("holding the last good command" if self.guard.cfg.safe_command == "hold" else
+                f"ramping the command to 0 at {self.guard.cfg.ramp_rate:g} N/s")
+        text = f"input guard: {what} at t = {ns / 1e9:.6f} s: {safe} until good samples return"
+        self.get_logger().warn(text)
+        self.diag.hold("guard", WARN, text)
+
+    def check_stale(self) -> None:
+        """Wall-time timer: a silence starts a stale episode; the newest incomplete sample whose live sensors
+        are in is answered at once (lockstep would otherwise wait for it forever)."""
+        now = time.monotonic()
+        if 0 <= self.last_sample_ns <= self.guard.last_answered_ns:
+            return  # the run is over: silence is expected
+        newest = max(self.pending, default=-1)
+        if self.guard.check_stale(now, max(newest, 0)):
+            self.report_counts()
+            if self.guard.episode is not None and self.guard.episode.reason == "stale":
+                self.report_episode(max(newest, self.guard.last_answered_ns, 0))
+            if newest > self.guard.last_answered_ns and self.guard.answerable(self.pending[newest], now):
+                self.answer_unguarded(newest, Verdict(False, "stale", 0))
+        self.report_counts()
+
+    def report_counts(self) -> None:
+        """The guard's counters and state as /diagnostics values (guard.nonfinite, ..., guard.state)."""
+        for key, value in self.guard.stats().items():
+            self.diag.set(key, value)
 
 
 def main(args=None) -> int:

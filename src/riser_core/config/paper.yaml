@@ -144,6 +144,12 @@
       clock_period: 0.0         # /clock every this many simulated seconds; 0 = every sample
       watchdog_timeout: 0.5     # actuator: no command for this long (wall) -> zero thrust [s]
       autostart: true           # actuator: configure and activate itself at start
+      command_source: controller  # actuator: the only node whose /riser/command moves the thruster
+      #                             (riser_plant/arbitration.py; "" = any publisher, for driver tests)
+    guard:              # controller input guard (riser_core/guards.py); ignored by riser-sim
+      stale_timeout: 0.2        # no complete sensor sample for this long (wall) -> stale [s]
+      safe_command: hold        # while inputs are bad: hold (the last good command) | ramp (to zero)
+      ramp_rate: 2.0e+5         # safe_command=ramp: |gamma| falls at this rate of sample time [N/s]
     output:
       period: 0.05      # trace and field sample period [s]
       band: 1.0         # settling band on |p(w,t)| [m]
