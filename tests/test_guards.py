@@ -11,7 +11,7 @@ import pytest
 from helpers import params_with
 from riser_core.controllers import Controller
 from riser_core.errors import ConfigError
-from riser_core.guards import GuardConfig, InputGuard, bridge_gap
+from riser_core.guards import GuardConfig, InputGuard, Verdict, bridge_gap
 from riser_core.layouts import STATE
 
 TC = 0.01
@@ -151,26 +151,32 @@ def test_ramp_takes_the_command_to_zero_at_the_stated_rate_of_sample_time():
     assert got[0][2] == g0 and got[-1][2] == 0.0
 
 
-def test_stale_starts_after_the_timeout_of_the_last_complete_sample_and_answers_what_the_live_sensors_sent():
+def test_stale_starts_after_the_timeout_of_the_last_complete_sample_and_answers_without_the_dead_sensor():
     guard = InputGuard(GuardConfig(PERIOD_NS, 0.2, "hold", 1e5))
-    for i in range(3):
-        guard.sensor_seen(i, 0.0)
     assert not guard.check_stale(10.0, 0)  # never before the first complete sample: still starting up
+    for i in range(3):
+        guard.sensor_seen(i, 0, 1.0)
     assert guard.check(0, 1.0, 2.0, 3.0, 1.0).accept
     guard.commanded(0, 5.0e5)
-    for t in (1.01, 1.1, 1.19):  # displacement and slope keep coming, shear has gone silent
-        guard.sensor_seen(0, t)
-        guard.sensor_seen(1, t)
-        assert not guard.check_stale(t, 0) and not guard.answerable([1.0, 2.0, None], t)
-    assert guard.live(1.25) == [True, True, False]
+    guard.sensor_seen(0, PERIOD_NS, 1.01)  # sample 1: displacement and slope come, the shear gauge has died
+    guard.sensor_seen(1, PERIOD_NS, 1.01)
+    for t in (1.05, 1.15, 1.2):
+        assert not guard.check_stale(t, PERIOD_NS)
+    assert not guard.answerable([1.0, 2.0, None]) and not guard.overdue([1.0, 2.0, None], 1.25)
     assert guard.check_stale(1.25, PERIOD_NS)
     assert not guard.check_stale(1.3, PERIOD_NS)  # counted once per silence
     assert guard.counts["stale"] == 1 and guard.episode is not None and guard.episode.reason == "stale"
-    assert guard.answerable([1.0, 2.0, None], 1.25) and not guard.answerable([1.0, None, None], 1.25)
-    assert guard.answer(PERIOD_NS, guard.check(PERIOD_NS, 1.0, 2.0, math.nan, 1.25)) == 5.0e5  # hold
-    assert guard.check(2 * PERIOD_NS, 1.0, 2.0, 3.0, 1.3).gap == 2
-    assert guard.commanded(2 * PERIOD_NS, 1.0).reason == "stale"
-    assert guard.episode is None and not guard.is_stale(1.3)
+    # the first sample of the silence: shear silent for > 0.2 s of wall time; on arrival it could be in flight
+    assert guard.overdue([1.0, 2.0, None], 1.25) and not guard.answerable([1.0, 2.0, None])
+    assert guard.overdue([1.0, 2.0, None], 1.205)  # shear silent for 0.205 s ...
+    assert not guard.overdue([1.0, None, None], 1.205)  # ... the slope spoke 0.195 s ago: not silent yet
+    assert guard.answer(PERIOD_NS, Verdict(False, "stale", 0)) == 5.0e5  # hold
+    # from then on on arrival: the shear also missed sample 1; the slope did not, so it is waited for
+    assert guard.answerable([1.0, 2.0, None]) and not guard.answerable([1.0, None, None])
+    assert guard.check(5 * PERIOD_NS, 1.0, 2.0, 3.0, 1.3).gap == 5
+    ended = guard.commanded(5 * PERIOD_NS, 1.0)
+    assert ended is not None and ended.reason == "stale" and ended.rejected == 1
+    assert guard.episode is None and not guard.is_stale(1.3) and not guard.answerable([1.0, 2.0, None])
 
 
 def test_guard_parameters_are_checked_and_lockstep_waits_for_a_resend():

@@ -169,7 +169,9 @@ def test_actuator_watchdog_and_lifecycle(tmp_path, ros_ctx):
     timeout = 0.5
     timeout_ns = int(timeout * 1e9)
     pfile = tmp_path / "params.yaml"
-    pfile.write_text(to_ros_yaml(merge(params_with(), {"hil.watchdog_timeout": timeout}, "test")))
+    # this probe is the command source: arbitration off ("" = any publisher; test_arbitration.py tests it)
+    pfile.write_text(to_ros_yaml(merge(params_with(), {"hil.watchdog_timeout": timeout, "hil.command_source": ""},
+                                       "test")))
     act = start(node_cmd("riser_plant.actuator_node", pfile), env, tmp_path / "act.log")
     node = Node("probe")
     thrust: list[tuple[int, float]] = []

@@ -165,7 +165,8 @@ def test_a_command_from_another_process_reaches_the_composed_actuator(tmp_path):
 
     env = twin_env(tmp_path)
     pfile = tmp_path / "params.yaml"  # no monitor will come: the plant never starts, the loop stays quiet
-    pfile.write_text(to_ros_yaml(merge(params_with(), {"hil.expected_monitors": 5, "hil.watchdog_timeout": 60.0},
+    pfile.write_text(to_ros_yaml(merge(params_with(), {"hil.expected_monitors": 5, "hil.watchdog_timeout": 60.0,
+                                                        "hil.command_source": ""},
                                        "test")))
     proc = start([sys.executable, "-m", "riser_plant.twin", "--ros-args", "--params-file", str(pfile)], env,
                  tmp_path / "twin.log")

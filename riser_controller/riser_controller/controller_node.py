@@ -22,7 +22,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from riser_core.controllers import Controller
-from riser_core.guards import GuardConfig, InputGuard, Verdict, bridge_gap
+from riser_core.guards import Episode, GuardConfig, InputGuard, Verdict, bridge_gap
 from riser_core.layouts import CONTROLLER_SIGNALS
 from riser_core.simulation import steps_in
 from riser_msgs_py import contract as c
@@ -50,6 +50,7 @@ class ControllerNode(Node):
         refuse_runtime_changes(self)
         self.diag = Diagnostics(self)
         self.pending: dict[int, list] = {}  # stamp -> [p(w), p'(w), p'''(w)] as they arrive
+        self.reported: Episode | None = None  # the guard's episode last logged (once per episode)
         self.last_ns = -1
         self.last_command = 0.0
         self.max_abs_gamma = 0.0
@@ -67,16 +68,15 @@ class ControllerNode(Node):
 
     def on_signal(self, msg_stamp, index: int, value: float) -> None:
         ns = cv.stamp_ns(msg_stamp)
-        now = time.monotonic()
-        self.guard.sensor_seen(index, now)
+        self.guard.sensor_seen(index, ns, time.monotonic())
         slot = self.pending.setdefault(ns, [None, None, None])
         slot[index] = value
         if any(v is None for v in slot):
-            if ns > self.guard.last_answered_ns and self.guard.answerable(slot, now):
+            if ns > self.guard.last_answered_ns and self.guard.answerable(slot):
                 self.answer_unguarded(ns, Verdict(False, "stale", 0))  # a sensor is silent: safe command
             return
         del self.pending[ns]
-        verdict = self.guard.check(ns, *slot, now)
+        verdict = self.guard.check(ns, *slot, time.monotonic())
         if not verdict.accept:  # never reaches the law: answered with the command in force or the safe one
             self.answer_unguarded(ns, verdict)
             return
@@ -87,8 +87,8 @@ class ControllerNode(Node):
         gamma = self.controller.update(*slot)
         ended = self.guard.commanded(ns, gamma)
         if ended is not None:
-            self.get_logger().info(f"inputs good again at t = {ns / 1e9:.6f} s after {ended.rejected} rejected "
-                                   f"sample(s) ({ended.reason}); gap {verdict.gap} sample(s), law resumed")
+            self.get_logger().info(f"inputs good again at t = {ns / 1e9:.6f} s after {ended.rejected} sample(s) "
+                                   f"held out of the law ({ended.reason}); gap {verdict.gap} sample(s), law resumed")
             self.diag.release("guard")
         self.last_ns, self.last_command = ns, gamma
         self.max_abs_gamma = max(self.max_abs_gamma, abs(gamma))
@@ -100,7 +100,6 @@ class ControllerNode(Node):
 
     def answer_unguarded(self, ns: int, verdict: Verdict) -> None:
         """Answer a sample the law does not run on (guards.InputGuard.answer), count and report it."""
-        was_ok = self.guard.episode is None
         gamma = self.guard.answer(ns, verdict)
         if verdict.reason == "stale":  # answered in place of an incomplete sample: forget the older ones
             for old in [s for s in self.pending if s <= ns]:
@@ -109,11 +108,11 @@ class ControllerNode(Node):
         if verdict.reason != "duplicate":
             self.last_ns, self.last_command = max(self.last_ns, ns), gamma
         self.pub_cmd.publish(cv.set_wrench(self.msg_cmd, gamma, ns))
-        if was_ok and self.guard.episode is not None:
+        if self.guard.episode is not None and self.guard.episode is not self.reported:
             self.report_episode(ns)
 
     def report_episode(self, ns: int) -> None:
-        ep = self.guard.episode
+        ep = self.reported = self.guard.episode
         assert ep is not None
         what = {"nonfinite": "a NaN or inf sensor value", "out_of_order": "an out-of-order stamp",
                 "stale": f"no complete sample for {self.guard.cfg.stale_timeout:g} s"}[ep.reason]
@@ -121,21 +120,21 @@ class ControllerNode(Node):
                 f"ramping the command to 0 at {self.guard.cfg.ramp_rate:g} N/s")
         text = f"input guard: {what} at t = {ns / 1e9:.6f} s: {safe} until good samples return"
         self.get_logger().warn(text)
+        self.diag.raise_level(WARN, text)  # the next report says so even if good input is back by then
         self.diag.hold("guard", WARN, text)
 
     def check_stale(self) -> None:
-        """Wall-time timer: a silence starts a stale episode; the newest incomplete sample whose live sensors
-        are in is answered at once (lockstep would otherwise wait for it forever)."""
+        """Wall-time timer: a silence starts a stale episode; the newest incomplete sample whose missing sensors
+        are silent is answered (lockstep would otherwise wait for it forever; later ones are answered on arrival)."""
         now = time.monotonic()
         if 0 <= self.last_sample_ns <= self.guard.last_answered_ns:
             return  # the run is over: silence is expected
         newest = max(self.pending, default=-1)
-        if self.guard.check_stale(now, max(newest, 0)):
-            self.report_counts()
-            if self.guard.episode is not None and self.guard.episode.reason == "stale":
-                self.report_episode(max(newest, self.guard.last_answered_ns, 0))
-            if newest > self.guard.last_answered_ns and self.guard.answerable(self.pending[newest], now):
-                self.answer_unguarded(newest, Verdict(False, "stale", 0))
+        self.guard.check_stale(now, max(newest, 0))
+        if self.guard.episode is not None and self.guard.episode is not self.reported:
+            self.report_episode(max(newest, self.guard.last_answered_ns, 0))
+        if newest > self.guard.last_answered_ns and self.guard.overdue(self.pending[newest], now):
+            self.answer_unguarded(newest, Verdict(False, "stale", 0))
         self.report_counts()
 
     def report_counts(self) -> None:

@@ -8,6 +8,7 @@ the command watchdog. For every COMMAND it publishes one THRUST with the same
 stamp (contract.py); a re-sent command (same stamp) is answered without being applied twice. If no command
 arrives within hil.watchdog_timeout (wall time) while active, it commands zero thrust, publishes it stamped
 with its clock (simulation time when use_sim_time is set) and warns once until commands resume.
+Only hil.command_source (default the node `controller`) moves the thruster: riser_plant.arbitration.
 """
 from __future__ import annotations
 
@@ -20,6 +21,8 @@ from riser_core.actuator import Actuator
 from riser_core.errors import ConfigError, RiserError
 from riser_msgs_py import contract as c
 from riser_msgs_py import convert as cv
+from riser_msgs_py.diagnostics import Diagnostics
+from riser_plant.arbitration import CommandArbiter
 from riser_msgs_py.node_utils import load_params, refuse_runtime_changes, run_node, startup, warm_up
 
 
@@ -32,6 +35,8 @@ class BacklashActuatorNode(LifecycleNode):
             if not float(self.params["hil.watchdog_timeout"]) > 0:
                 raise ConfigError(f"hil.watchdog_timeout must be > 0, got {self.params['hil.watchdog_timeout']}")
         refuse_runtime_changes(self)
+        self.diag = Diagnostics(self)
+        self.arbiter = CommandArbiter(self, str(self.params["hil.command_source"]), self.diag)
         self.actuator: Actuator | None = None
         self.pub = None
         self.sub = None
@@ -96,6 +101,8 @@ class BacklashActuatorNode(LifecycleNode):
     def on_command(self, msg: WrenchStamped) -> None:
         if not self.active or self.actuator is None:
             return
+        if not self.arbiter.admit(msg, self.answer_held):  # riser_plant.arbitration: refused or held
+            return
         ns, gamma = cv.read_wrench(msg)
         self.last_command_wall = time.monotonic()
         if self.tripped:
@@ -105,6 +112,10 @@ class BacklashActuatorNode(LifecycleNode):
             self.last_tau = self.actuator.update(gamma)
             self.last_stamp = ns
             self.commands += 1
+        self.pub.publish(cv.set_wrench(self.msg, self.last_tau, ns))
+
+    def answer_held(self, ns: int) -> None:
+        """Arbitration holds: answer the stamp with the thrust in force, apply nothing."""
         self.pub.publish(cv.set_wrench(self.msg, self.last_tau, ns))
 
     def stop_thrust(self) -> None:

@@ -119,7 +119,8 @@ class InputGuard:
     last_good_command: float = 0.0
     last_command: float = 0.0
     last_complete_wall: float | None = None  # wall time of the last accepted sample (None: none yet)
-    sensor_wall: list[float | None] = field(default_factory=lambda: [None, None, None])
+    sensor_ns: list[int] = field(default_factory=lambda: [-1, -1, -1])  # newest stamp each sensor delivered
+    sensor_wall: list[float | None] = field(default_factory=lambda: [None, None, None])  # ... and when
     stale_counted: bool = False  # this silence has been counted (once per stale episode)
 
     # ---- per sample ----
@@ -141,8 +142,6 @@ class InputGuard:
         self.counts[reason] += 1
         if reason in EPISODE_REASONS:
             self._begin(reason, ns)
-            assert self.episode is not None
-            self.episode.rejected += 1
         return Verdict(False, reason, 0)
 
     def _begin(self, reason: str, ns: int) -> bool:
@@ -164,6 +163,8 @@ class InputGuard:
     def answer(self, ns: int, verdict: Verdict) -> float:
         """The command for a sample the law did not run on: a duplicate or an out-of-order stamp gets the command
         in force (a re-sent sample's own command); bad input or a stale sensor, the safe command at stamp ns."""
+        if self.episode is not None and verdict.reason != "duplicate":
+            self.episode.rejected += 1
         if verdict.reason in ("duplicate", "out_of_order"):
             return self.last_command
         gamma = self.safe_command(ns)
@@ -181,13 +182,12 @@ class InputGuard:
         elapsed = max(0, ns - self.episode.start_ns) / 1e9
         return math.copysign(max(0.0, abs(g0) - self.cfg.ramp_rate * elapsed), g0)
 
-    # ---- sensor liveness (wall time) ----
-    def sensor_seen(self, index: int, now: float) -> None:
+    # ---- sensor liveness ----
+    def sensor_seen(self, index: int, ns: int, now: float) -> None:
+        """Sensor `index` (0 displacement, 1 slope, 2 shear) delivered a value stamped ns at wall time now."""
         self.sensor_wall[index] = now
-
-    def live(self, now: float) -> list[bool]:
-        """Which sensors delivered within stale_timeout (a sensor never heard from is not live)."""
-        return [t is not None and now - t <= self.cfg.stale_timeout for t in self.sensor_wall]
+        if ns > self.sensor_ns[index]:
+            self.sensor_ns[index] = ns
 
     def is_stale(self, now: float) -> bool:
         """No accepted sample within stale_timeout since the last one (never before the first)."""
@@ -204,12 +204,20 @@ class InputGuard:
         self._begin("stale", newest_ns)
         return True
 
-    def answerable(self, slot: list, now: float) -> bool:
-        """While stale, an incomplete sample is answered (safe command) once every live sensor is in."""
-        if not self.stale_counted:
+    def answerable(self, slot: list) -> bool:
+        """While stale, an incomplete sample is answered (safe command) on arrival once every sensor it lacks
+        is one that also missed the last answered sample (a dead sensor; not a sibling still in flight)."""
+        if not self.stale_counted or all(v is None for v in slot):
             return False
-        live = self.live(now)
-        return any(live) and all(v is not None for v, ok in zip(slot, live) if ok)
+        return all(self.sensor_ns[i] < self.last_answered_ns for i, v in enumerate(slot) if v is None)
+
+    def overdue(self, slot: list, now: float) -> bool:
+        """While stale, the periodic check answers an incomplete sample whose missing sensors have said nothing
+        for stale_timeout (the first sample of a silence, which `answerable` cannot tell from one in flight)."""
+        if not self.stale_counted or all(v is None for v in slot):
+            return False
+        return all(self.sensor_wall[i] is None or now - self.sensor_wall[i] > self.cfg.stale_timeout  # type: ignore[operator]
+                   for i, v in enumerate(slot) if v is None)
 
     def stats(self) -> dict[str, object]:
         """Counters for /diagnostics: guard.<reason>, guard.accepted, guard.episodes, guard.state."""
