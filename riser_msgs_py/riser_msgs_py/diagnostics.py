@@ -112,6 +112,8 @@ class Diagnostics:
         return status_msg(self.name, self.hardware_id, level, message, values)
 
     def publish(self) -> None:
+        if not self.node.context.ok():  # shutting down (SIGINT): a timer may still fire once
+            return
         msg = self._array_type()
         msg.header.stamp = self.node.get_clock().now().to_msg()
         msg.status = [self.status()]

@@ -62,7 +62,7 @@ class CommandArbiter:
         self.foreign: dict[str, str] = {}  # endpoint GID (hex) -> /ns/name of a foreign publisher present now
         self.unattributed = 0  # matched writers the graph does not (yet) name
         self.source_endpoints = 0
-        self.seen: set[str] = set()  # foreign GIDs ever seen (each counted once)
+        self.seen: dict[str, str] = {}  # foreign GIDs ever seen (each counted once) -> the name last logged
         self.intrusions = 0
         self.refused = 0
         self.held = 0
@@ -98,11 +98,15 @@ class CommandArbiter:
                 foreign[bytes(info.endpoint_gid).hex()] = name
         self.foreign, self.source_endpoints = foreign, sources
         self.unattributed = max(0, self.matched - sources - len(foreign))
-        for gid in foreign.keys() - self.seen:
-            self.seen.add(gid)
-            self.intrusions += 1
+        for gid, name in foreign.items():
+            known = self.seen.get(gid)
+            if known == name:
+                continue
+            if known is None:
+                self.intrusions += 1
+            self.seen[gid] = name  # logged again once the graph names a publisher it first saw unnamed
             self.node.get_logger().error(
-                f"arbitration: a second publisher on {c.COMMAND}: node '{foreign[gid]}' (not the command source "
+                f"arbitration: a second publisher on {c.COMMAND}: node '{name}' (not the command source "
                 f"'{self.source}'): no command moves the thruster until it leaves")
         if self.holding:
             who = sorted(set(foreign.values())) + ([f"{self.unattributed} unnamed"] if self.unattributed else [])
