@@ -61,6 +61,67 @@ def replay(thrust: list[tuple[int, float]], commanded: dict[int, float], actuato
     return labels
 
 
+def test_the_arbiter_holds_while_a_foreign_publisher_is_in_the_graph_and_refuses_other_sources(tmp_path, monkeypatch):
+    """In one process, on the real graph: the actuator node applies the controller's commands; a publisher of
+    another node on /riser/command makes it hold (answer with the thrust in force, apply nothing, ERROR); a command
+    not naming the controller is refused (no answer); once the stray publisher is destroyed, commands apply again."""
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+
+    from riser_msgs_py import contract as c
+    from riser_msgs_py import convert as cv
+    from riser_msgs_py.diagnostics import ERROR
+    from riser_plant.actuator_node import BacklashActuatorNode
+
+    env = arbitration_env(tmp_path)
+    for key in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOG_DIR"):
+        monkeypatch.setenv(key, env[key])
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
+    node = BacklashActuatorNode("backlash_actuator", context=ctx,
+                                parameter_overrides=[Parameter("hil.watchdog_timeout", value=60.0)])
+    controller = Node("controller", context=ctx)
+    stray = Node("stray", context=ctx)
+    answers: list[tuple[int, float]] = []
+    node.pub.publish = lambda m: answers.append(cv.read_wrench(m))  # what it would put on /riser/thrust
+
+    def command(gamma: float, ns: int, frame: str = "controller") -> WrenchStamped:
+        msg = cv.wrench_msg(gamma, ns)
+        msg.header.frame_id = frame
+        return msg
+
+    def graph(holding: bool) -> bool:
+        node.arbiter.check_graph()
+        return node.arbiter.holding == holding
+
+    try:
+        controller.create_publisher(WrenchStamped, c.COMMAND, c.QOS_CONTROL)
+        assert wait_for(lambda: graph(False) and node.arbiter.source_endpoints == 1, 30)
+        ref = Actuator(1.0, 3.0e6)
+        node.on_command(command(5.0e6, 1000))
+        assert answers[-1] == (1000, ref.update(5.0e6)) == (1000, 2.0e6)
+        node.on_command(command(1.0e9, 2000, frame="stray"))  # not the source: refused, not even answered
+        assert answers[-1][0] == 1000 and node.arbiter.refused == 1
+        assert node.diag.level() == (ERROR, "arbitration: refused commands from 'stray'")
+        node.diag.publish()  # the report carries the event; then the level is what is held
+        pub = stray.create_publisher(WrenchStamped, c.COMMAND, c.QOS_CONTROL)
+        assert wait_for(lambda: graph(True), 30)
+        assert node.arbiter.foreign and set(node.arbiter.foreign.values()) == {"/stray"}
+        assert node.diag.level() == (ERROR, "arbitration: foreign publisher(s) on /riser/command: /stray: thrust held")
+        node.on_command(command(1.0e9, 3000))  # names the controller, but the stray could have sent it: held
+        assert answers[-1] == (3000, 2.0e6) and node.commands == 1 and node.arbiter.held == 1
+        stray.destroy_publisher(pub)
+        assert wait_for(lambda: graph(False), 30)
+        node.on_command(command(8.0e6, 4000))
+        assert answers[-1] == (4000, ref.update(8.0e6)) == (4000, 5.0e6) and node.commands == 2
+        assert node.arbiter.intrusions == 1 and node.diag.level()[0] < ERROR
+    finally:
+        for n in (stray, controller, node):
+            n.destroy_node()
+        rclpy.shutdown(context=ctx)
+
+
 def test_a_rogue_publisher_never_moves_the_thruster_in_a_realtime_graph(tmp_path):
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import WrenchStamped

@@ -62,13 +62,20 @@ def test_actuator_node_applies_the_core_backlash_and_resets_on_stop(context):
 
     node = BacklashActuatorNode("actuator_under_test", context=context,
                                 parameter_overrides=_overrides(backlash__B=1.0e6))
+    def command(gamma: float, ns: int) -> WrenchStamped:
+        msg = cv.wrench_msg(gamma, ns)
+        msg.header.frame_id = "controller"  # the command source (riser_plant.arbitration)
+        return msg
+
     try:
         assert node.active
         ref = Actuator(1.0, 1.0e6)
         for i, gamma in enumerate((2.0e6, 3.5e6, 3.0e6, -1.0e6)):
-            node.on_command(cv.wrench_msg(gamma, (i + 1) * 1000))
+            node.on_command(command(gamma, (i + 1) * 1000))
             assert node.last_tau == ref.update(gamma)
-        node.on_command(cv.wrench_msg(9.0e6, 2000))  # stale stamp: answered with the last thrust, not applied
+        node.on_command(cv.wrench_msg(-9.0e6, 5000))  # frame_id "vessel": not the source, refused
+        assert node.commands == 4 and node.arbiter.refused == 1
+        node.on_command(command(9.0e6, 2000))  # stale stamp: answered with the last thrust, not applied
         assert node.last_tau == ref.snapshot()["play"] and node.commands == 4
         node.stop_thrust()
         assert node.last_tau == 0.0 and node.actuator.snapshot() == {"play": 0.0, "tau": 0.0}
