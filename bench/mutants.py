@@ -30,7 +30,7 @@ COPY = ("src", "riser_msgs_py", "riser_plant", "riser_controller", "tests", "bag
 FAST_TESTS = ("tests/test_laws.py", "tests/test_backlash.py", "tests/test_controllers.py", "tests/test_drivers.py",
               "tests/test_fd_validation.py", "tests/test_energy.py", "tests/test_loads.py", "tests/test_convert.py",
               "tests/test_metrics.py", "tests/test_thruster.py", "tests/test_hil_controller.py",
-              "tests/test_registry.py")
+              "tests/test_registry.py", "tests/test_guards.py")
 SLOW = "not boundscheck and not recompiles"  # the two subprocess-compiling registry tests
 
 
@@ -42,8 +42,10 @@ class Mutant:
     old: str
     new: str
     what: str
+    tests: tuple[str, ...] = ()  # the tests that must catch it, if not FAST_TESTS (e.g. a ROS test of the seam)
 
 
+G, ARB = "src/riser_core/guards.py", "riser_plant/riser_plant/arbitration.py"
 K, L, A, P = "src/riser_core/kernels.py", "src/riser_core/laws.py", "src/riser_core/actuator.py", "src/riser_core/plant.py"
 CV = "riser_msgs_py/riser_msgs_py/convert.py"
 MUTANTS = (
@@ -126,6 +128,14 @@ MUTANTS = (
     Mutant("stamp_microseconds", "message", CV, "return Time(sec=int(ns // NS_PER_S), nanosec=int(ns % NS_PER_S))",
            "return Time(sec=int(ns // NS_PER_S), nanosec=int(ns % NS_PER_S) // 1000)",
            "stamps written in microseconds in the nanosec field"),
+    # ---- input guard and command arbitration (issue 10) ----
+    Mutant("guard_passes_nan", "guard", G, "if not (math.isfinite(y0) and math.isfinite(y1) and math.isfinite(y3)):",
+           "if not math.isfinite(y0):", "input guard checks only p(w): a NaN slope or shear reaches the law"),
+    Mutant("gap_not_bridged", "guard", G, "state[slot] = y - (y - state[slot]) / gap", "state[slot] = state[slot]",
+           "first difference after a gap spans it as one period (no bridge)"),
+    Mutant("arbitration_ignores_foreign", "seam", ARB, "return bool(self.foreign) or self.unattributed > 0",
+           "return False", "arbitration never holds: a second publisher on /riser/command is obeyed",
+           ("tests/test_arbitration.py",)),
 )
 
 
@@ -143,13 +153,14 @@ def apply(root: Path, m: Mutant) -> None:
     (root / m.file).write_text(original_text(root, m).replace(m.old, m.new))
 
 
-def run_tests(root: Path) -> tuple[bool, str, float]:
-    """(tests failed, the first failing test or '', seconds) for the tree at `root`."""
+def run_tests(root: Path, only: tuple[str, ...] = ()) -> tuple[bool, str, float]:
+    """(tests failed, the first failing test or '', seconds) for the tree at `root` (`only`: these tests instead
+    of FAST_TESTS; ROS tests among them keep to their own ROS_DOMAIN_IDs)."""
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(str(root / p) for p in ("src", "riser_msgs_py", "riser_plant",
                                                                                 "riser_controller")))
     env.pop("NUMBA_CACHE_DIR", None)
     env["RISER_PLANTED_BUGS"] = "1"  # hypothesis tests report the first failing example without shrinking it
-    tests = [t for t in FAST_TESTS if (root / t).exists()]
+    tests = [t for t in (only or FAST_TESTS) if (root / t).exists()]
     t0 = time.monotonic()
     res = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-k", SLOW, *tests],
                          cwd=root, env=env, capture_output=True, text=True, timeout=1800)
@@ -169,7 +180,7 @@ def trial(m: Mutant | None) -> tuple[Mutant | None, bool, str, float]:
                 shutil.copy2(src, root / name)
         if m is not None:
             apply(root, m)
-        failed, first, secs = run_tests(root)
+        failed, first, secs = run_tests(root, m.tests if m is not None else ())
         return m, failed, first, secs
 
 

@@ -10,8 +10,11 @@ endpoint that wrote it. What is available, and how it is used:
     new writer is seen no later than its first message (DDS drops data from writers it has not matched).
   * the ROS graph (`get_publishers_info_by_topic`: node name, namespace, endpoint GID of every publisher),
     checked on that change and on a 10 Hz wall-time timer: an endpoint of a node other than
-    `hil.command_source` (default `controller`, relative to the actuator's namespace), or a matched writer
-    the graph cannot yet name, is *foreign*.
+    `hil.command_source` (default `controller`, relative to the actuator's namespace) is *foreign*. A writer
+    the graph cannot name yet (node names travel separately, on ros_discovery_info, and may come a little
+    later than the endpoint) counts as foreign when it is not alone; a lone unnamed writer is taken
+    provisionally as the source (at start-up that is the controller, and holding it there would make a
+    lockstep run depend on discovery timing).
   * the source named in the command: the controller writes its node name in header.frame_id.
 
 Policy. A command whose frame_id is not the source is refused: not applied, not answered (it is not
@@ -38,6 +41,7 @@ from riser_msgs_py import contract as c
 from riser_msgs_py.diagnostics import ERROR, WARN
 
 ACCEPT, HOLD, REFUSE = "accept", "hold", "refuse"
+UNKNOWN_NAME = "_NODE_NAME_UNKNOWN_"  # rmw's node name of an endpoint whose node is not known yet
 GRAPH_PERIOD_S = 0.1  # wall-time graph check (a foreign publisher that leaves is seen within this)
 HORIZON_S = 1.0  # a held answer goes only to stamps at most this far ahead of the actuator's clock
 
@@ -74,7 +78,9 @@ class CommandArbiter:
 
     @property
     def holding(self) -> bool:
-        return bool(self.foreign) or self.unattributed > 0
+        """A foreign publisher is present, or an unnamed one beside another writer (a lone unnamed writer is
+        provisionally the source: at start-up the graph names the controller after its first commands)."""
+        return bool(self.foreign) or (self.unattributed > 0 and self.source_endpoints + self.unattributed > 1)
 
     def _subscription(self):
         if self._sub is None or self._sub not in self.node.subscriptions:
@@ -89,15 +95,17 @@ class CommandArbiter:
         """Who publishes /riser/command now: update the foreign set, report arrivals and departures."""
         was = self.holding
         self.matched = self._matched()
-        foreign, sources = {}, 0
+        foreign, sources, unnamed = {}, 0, 0
         for info in self.node.get_publishers_info_by_topic(c.COMMAND):
             name = qualified(info.node_namespace, info.node_name)
             if name == self.source:
                 sources += 1
+            elif info.node_name == UNKNOWN_NAME:
+                unnamed += 1  # the graph has the endpoint but not yet its node (ros_discovery_info comes later)
             else:
                 foreign[bytes(info.endpoint_gid).hex()] = name
         self.foreign, self.source_endpoints = foreign, sources
-        self.unattributed = max(0, self.matched - sources - len(foreign))
+        self.unattributed = unnamed + max(0, self.matched - sources - len(foreign) - unnamed)
         for gid, name in foreign.items():
             known = self.seen.get(gid)
             if known == name:
