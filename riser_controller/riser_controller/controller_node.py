@@ -126,6 +126,8 @@ class ControllerNode(Node):
     def check_stale(self) -> None:
         """Wall-time timer: a silence starts a stale episode; the newest incomplete sample whose missing sensors
         are silent is answered (lockstep would otherwise wait for it forever; later ones are answered on arrival)."""
+        if not self.context.ok():  # shutting down (SIGINT): the timer may still fire once
+            return
         now = time.monotonic()
         if 0 <= self.last_sample_ns <= self.guard.last_answered_ns:
             return  # the run is over: silence is expected

@@ -93,6 +93,8 @@ class CommandArbiter:
 
     def check_graph(self) -> None:
         """Who publishes /riser/command now: update the foreign set, report arrivals and departures."""
+        if not self.node.context.ok():  # shutting down (SIGINT): the timer may still fire once
+            return
         was = self.holding
         self.matched = self._matched()
         foreign, sources, unnamed = {}, 0, 0
