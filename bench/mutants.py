@@ -133,7 +133,8 @@ MUTANTS = (
            "if not math.isfinite(y0):", "input guard checks only p(w): a NaN slope or shear reaches the law"),
     Mutant("gap_not_bridged", "guard", G, "state[slot] = y - (y - state[slot]) / gap", "state[slot] = state[slot]",
            "first difference after a gap spans it as one period (no bridge)"),
-    Mutant("arbitration_ignores_foreign", "seam", ARB, "return bool(self.foreign) or self.unattributed > 0",
+    Mutant("arbitration_ignores_foreign", "seam", ARB,
+           "return bool(self.foreign) or (self.unattributed > 0 and self.source_endpoints + self.unattributed > 1)",
            "return False", "arbitration never holds: a second publisher on /riser/command is obeyed",
            ("tests/test_arbitration.py",)),
 )

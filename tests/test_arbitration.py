@@ -156,15 +156,18 @@ def test_a_rogue_publisher_never_moves_the_thruster_in_a_realtime_graph(tmp_path
              start(node_cmd("riser_controller.controller_node", pfile), env, tmp_path / "ctrl.log")]
     rogues = []
 
+    reported: dict[str, bool] = {}
+
     def run_rogue(name: str, frame: str) -> None:
-        """Start a rogue process, keep it until its 1e9 N commands flow and the actuator reports it, then stop it."""
+        """Start a rogue process, keep it until 50 of its 1e9 N commands have gone out and the actuator has had
+        time to report it (its /diagnostics come at 1 Hz), then stop it."""
         at, seen = len(commands), len(diags)
         rogue = start(ROGUE + [name, frame, str(FORCE)], env, tmp_path / f"{name}.log")
         rogues.append(rogue)
-        assert wait_for(lambda: sum(cmd[1] == FORCE for cmd in commands[at:]) >= 50
-                        and any(d["level"] == dg.ERROR and d["values"].get("arbitration.foreign") == f"/{name}"
-                                for d in diags[seen:]), 60, spin), \
-            ((tmp_path / f"{name}.log").read_text(), diags[-1:])
+        assert wait_for(lambda: sum(cmd[1] == FORCE for cmd in commands[at:]) >= 50, 60, spin), \
+            (tmp_path / f"{name}.log").read_text()
+        reported[name] = wait_for(lambda: any(d["level"] == dg.ERROR and d["values"].get("arbitration.foreign") ==
+                                              f"/{name}" for d in diags[seen:]), 10, spin)
         stop(rogue)
 
     try:
@@ -184,8 +187,9 @@ def test_a_rogue_publisher_never_moves_the_thruster_in_a_realtime_graph(tmp_path
     commanded = {ns: gamma for ns, gamma, frame in commands if frame == "controller" and gamma != FORCE}
     assert sum(gamma == FORCE for _, gamma, frame in commands if frame == "rogue") >= 50
     assert sum(gamma == FORCE for _, gamma, frame in commands if frame == "controller") >= 50  # the spoofs
+    labels = replay(thrust, commanded, Actuator.from_params(params))  # the rogue's 1e9 N never got through
     assert max(abs(tau) for _, tau in thrust) < 0.1 * FORCE
-    labels = replay(thrust, commanded, Actuator.from_params(params))
+    assert reported == {"rogue": True, "imposter": True}  # the arbitration ERROR named each, on /diagnostics
     assert labels.count("held") > 0 and labels[:after].count("moved") > 10, labels
     assert labels[after:].count("moved") > 10, labels[after:]  # after both left: the controller moves it again
     log = (tmp_path / "act.log").read_text()
@@ -197,4 +201,4 @@ def test_a_rogue_publisher_never_moves_the_thruster_in_a_realtime_graph(tmp_path
     values = [d["values"] for d in diags]
     assert values[-1]["arbitration.intrusions"] == "2" and int(values[-1]["arbitration.held"]) > 0
     assert int(values[-1]["arbitration.refused"]) >= 50 and values[-1]["arbitration.foreign"] == "none"
-    assert "Traceback" not in log
+    assert "Traceback" not in log and "Exception in" not in log

@@ -153,4 +153,4 @@ def test_bad_samples_never_reach_the_law_and_the_controller_holds_then_resumes(t
     assert "input guard: an out-of-order stamp at t = 0.150000 s" in log
     assert "input guard: no complete sample for 1 s at t = 0.300000 s" in log
     assert "inputs good again at t = 0.410000 s after 11 sample(s) held out of the law (stale); gap 12" in log
-    assert "Traceback" not in log
+    assert "Traceback" not in log and "Exception in" not in log
