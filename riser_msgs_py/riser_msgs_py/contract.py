@@ -10,7 +10,9 @@ Control loop, one sample k (t_k = k * sample_period):
 
 The actuator seam. A real thruster driver replaces `backlash_actuator` by implementing exactly this:
   * subscribe COMMAND (geometry_msgs/WrenchStamped, QOS_CONTROL): wrench.force.x = gamma, the commanded
-    horizontal thrust on the vessel [N], positive in +p; header.stamp = the sensor sample it answers.
+    horizontal thrust on the vessel [N], positive in +p; header.stamp = the sensor sample it answers;
+    header.frame_id = the name of the node that sent it. Obey only hil.command_source (default the node
+    `controller`) and hold while another node publishes COMMAND (riser_plant/arbitration.py, CommandArbiter).
   * publish THRUST (geometry_msgs/WrenchStamped, QOS_CONTROL): wrench.force.x = tau, the thrust actually
     delivered [N] (measured or estimated by the driver); header.stamp = the stamp of the command it applies
     (or, from the watchdog, the driver's current time); header.frame_id = "vessel". All other fields 0.

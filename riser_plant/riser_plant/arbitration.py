@@ -9,8 +9,9 @@ endpoint that wrote it. What is available, and how it is used:
     writers that can deliver to it. Checked at every command; a change triggers a graph check at once, so a
     new writer is seen no later than its first message (DDS drops data from writers it has not matched).
   * the ROS graph (`get_publishers_info_by_topic`: node name, namespace, endpoint GID of every publisher),
-    checked on that change and on a 10 Hz wall-time timer: an endpoint of a node other than
-    `hil.command_source` (default `controller`, relative to the actuator's namespace) is *foreign*. A writer
+    checked on that change and on a wall-time timer (10 Hz while holding or a writer is unnamed, else
+    1 Hz): an endpoint of a node other than `hil.command_source` (default `controller`, relative to the
+    actuator's namespace) is *foreign*. A writer
     the graph cannot name yet (node names travel separately, on ros_discovery_info, and may come a little
     later than the endpoint) counts as foreign when it is not alone; a lone unnamed writer is taken
     provisionally as the source (at start-up that is the controller, and holding it there would make a
@@ -73,8 +74,9 @@ class CommandArbiter:
         self.matched = -1  # the subscription's DDS match count at the last graph check
         self._sub = None
         self._refused_frames: set[str] = set()
+        self._ticks = 0
         if self.enabled:
-            node.create_timer(GRAPH_PERIOD_S, self.check_graph, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            node.create_timer(GRAPH_PERIOD_S, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     @property
     def holding(self) -> bool:
@@ -82,14 +84,21 @@ class CommandArbiter:
         provisionally the source: at start-up the graph names the controller after its first commands)."""
         return bool(self.foreign) or (self.unattributed > 0 and self.source_endpoints + self.unattributed > 1)
 
-    def _subscription(self):
-        if self._sub is None or self._sub not in self.node.subscriptions:
-            self._sub = next((s for s in self.node.subscriptions if s.topic_name == c.COMMAND), None)
-        return self._sub
-
     def _matched(self) -> int:
-        sub = self._subscription()
-        return -1 if sub is None else sub.get_publisher_count()
+        """DDS match count of the node's /riser/command subscription (-1: none); found again after a cleanup
+        destroyed it (the lifecycle node creates a new one on configure)."""
+        try:
+            return self._sub.get_publisher_count()  # type: ignore[union-attr]
+        except Exception:  # None yet, or destroyed (InvalidHandle)
+            self._sub = next((s for s in self.node.subscriptions if s.topic_name == c.COMMAND), None)
+            return -1 if self._sub is None else self._sub.get_publisher_count()
+
+    def _tick(self) -> None:
+        """The graph query costs 0.5-0.9 ms (in the actuator's thread): at 10 Hz while something is unsettled
+        (holding, an unnamed writer, a match count changed), else once a second."""
+        self._ticks += 1
+        if self.holding or self.unattributed or self._ticks % 10 == 0 or self._matched() != self.matched:
+            self.check_graph()
 
     def check_graph(self) -> None:
         """Who publishes /riser/command now: update the foreign set, report arrivals and departures."""
