@@ -2,13 +2,13 @@
 
 Collects the three sensor topics of one sample (matched exactly by stamp), runs the selected controller
 (`control.controller`, the same names as `riser-sim`; backward differences, adaptive laws and the backlash
-inverse are riser_core's), and publishes the command gamma stamped with the sample time (header.frame_id = this node's name, the
-command source the actuator's arbitration checks). A sample seen again (the plant re-sends after a timeout)
-is answered with the same command, not recomputed.
+inverse are riser_core's), and publishes the command gamma stamped with the sample time (header.frame_id =
+this node's name, the command source the actuator's arbitration checks). A sample seen again (the plant
+re-sends after a timeout) is answered with the same command, not recomputed.
 
 Inputs are guarded (riser_core.guards.InputGuard, `guard.*` parameters): a sample with a NaN or inf value, an
 out-of-order or duplicate stamp never reaches the law; neither does silence: once no complete sample has come
-for guard.stale_timeout (wall), every incomplete sample whose live sensors are in is answered. Those samples
+for guard.stale_timeout (wall), every incomplete sample that lacks only silent sensors is answered. Those samples
 get the safe command (hold the last good command, or ramp it to zero); each episode is logged once (WARN)
 and held on /diagnostics; the first good sample after a gap resumes the law with its differences bridged.
 """
