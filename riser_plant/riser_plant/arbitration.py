@@ -94,7 +94,7 @@ class CommandArbiter:
             return -1 if self._sub is None else self._sub.get_publisher_count()
 
     def _tick(self) -> None:
-        """The graph query costs 0.5-0.9 ms (in the actuator's thread): at 10 Hz while something is unsettled
+        """The graph query costs 0.2-0.9 ms (in the actuator's thread): at 10 Hz while something is unsettled
         (holding, an unnamed writer, a match count changed), else once a second."""
         self._ticks += 1
         if self.holding or self.unattributed or self._ticks % 10 == 0 or self._matched() != self.matched:
