@@ -30,7 +30,8 @@ COPY = ("src", "riser_msgs_py", "riser_plant", "riser_controller", "tests", "bag
 FAST_TESTS = ("tests/test_laws.py", "tests/test_backlash.py", "tests/test_controllers.py", "tests/test_drivers.py",
               "tests/test_fd_validation.py", "tests/test_energy.py", "tests/test_loads.py", "tests/test_convert.py",
               "tests/test_metrics.py", "tests/test_thruster.py", "tests/test_hil_controller.py",
-              "tests/test_registry.py", "tests/test_gains.py", "tests/test_faults.py")
+              "tests/test_registry.py", "tests/test_gains.py", "tests/test_faults.py",
+              "tests/test_guards.py")
 SLOW = "not boundscheck and not recompiles"  # the two subprocess-compiling registry tests
 
 
@@ -45,6 +46,7 @@ class Mutant:
     tests: tuple[str, ...] = ()  # the tests that must catch it when not the fast ones (e.g. the seam suite, ROS)
 
 
+G, ARB = "src/riser_core/guards.py", "riser_plant/riser_plant/arbitration.py"
 K, L, A, P = "src/riser_core/kernels.py", "src/riser_core/laws.py", "src/riser_core/actuator.py", "src/riser_core/plant.py"
 DS = "src/riser_core/design.py"
 CV = "riser_msgs_py/riser_msgs_py/convert.py"
@@ -164,6 +166,15 @@ MUTANTS = (
     Mutant("seam_resent_reapplied", "seam", SEAM_PY, "        if ns > self.last_stamp:", "        if ns >= self.last_stamp:",
            "a re-sent command (same stamp) is applied again",
            (SEAM + "test_a_resent_stamp_is_answered_without_being_applied_twice[backlash_actuator]",)),
+    # ---- input guard and command arbitration (issue 10) ----
+    Mutant("guard_passes_nan", "guard", G, "if not (math.isfinite(y0) and math.isfinite(y1) and math.isfinite(y3)):",
+           "if not math.isfinite(y0):", "input guard checks only p(w): a NaN slope or shear reaches the law"),
+    Mutant("gap_not_bridged", "guard", G, "state[slot] = y - (y - state[slot]) / gap", "state[slot] = state[slot]",
+           "first difference after a gap spans it as one period (no bridge)"),
+    Mutant("arbitration_ignores_foreign", "seam", ARB,
+           "return bool(self.foreign) or (self.unattributed > 0 and self.source_endpoints + self.unattributed > 1)",
+           "return False", "arbitration never holds: a second publisher on /riser/command is obeyed",
+           ("tests/test_arbitration.py",)),
 )
 
 

@@ -28,6 +28,7 @@ from riser_msgs_py import contract as c
 from riser_msgs_py import convert as cv
 from riser_msgs_py.diagnostics import ERROR, WARN, Diagnostics
 from riser_msgs_py.node_utils import load_params, refuse_runtime_changes, startup
+from riser_plant.arbitration import CommandArbiter
 
 
 class SeamNode(LifecycleNode):
@@ -43,6 +44,8 @@ class SeamNode(LifecycleNode):
             self.check_params()
         refuse_runtime_changes(self)
         self.diag = Diagnostics(self, hardware_id or self.hardware_id())
+        # only hil.command_source moves the thruster (riser_plant.arbitration): accept() asks it
+        self.arbiter = CommandArbiter(self, str(self.params["hil.command_source"]), self.diag)
         self.pub = None
         self.sub = None
         self.watchdog = None
@@ -75,8 +78,14 @@ class SeamNode(LifecycleNode):
         pass
 
     def accept(self, msg: WrenchStamped) -> bool:
-        """The hook every command passes first (arbitration); True = handle it."""
-        return True
+        """The hook every command passes first: arbitration against stray publishers (riser_plant.arbitration).
+        True = handle it; otherwise it was refused, or held (answered with the thrust in force)."""
+        return self.arbiter.admit(msg, self.answer_held)
+
+    def answer_held(self, ns: int) -> None:
+        """Arbitration holds: answer the stamp with the thrust in force, apply nothing."""
+        if self.pub is not None:
+            self.pub.publish(cv.set_wrench(self.msg, self.last_tau, ns))
 
     # ---- lifecycle ----
     def on_configure(self, state: State) -> TransitionCallbackReturn:

@@ -28,6 +28,7 @@ from riser_core.params import load_params, merge, to_ros_yaml
 
 WATCHDOG = 0.4  # [s] hil.watchdog_timeout (and modbus.drive_timeout) of the suite
 RECONNECT = 2.0  # [s] modbus.reconnect_timeout of the suite
+SOURCE = "controller"  # hil.command_source: the probe is the configured command source (node name and frame_id)
 B = 3.0e6  # paper.yaml's true backlash crossing [N] (backlash.varrho = 1, no thruster limits)
 _BASE = int(os.environ.get("RISER_SEAM_DOMAIN", "140"))  # bench/mutants.py gives each trial its own
 DOMAINS = {"backlash_actuator": _BASE, "modbus_thruster": _BASE + 1, "third_party": _BASE + 2}
@@ -114,7 +115,7 @@ class Probe:
         self.impl, self.cv, self.c = impl, cv, c
         self.ctx = Context()
         rclpy.init(context=self.ctx, domain_id=domain)
-        self.node = Node("seam_probe", context=self.ctx)
+        self.node = Node(SOURCE, context=self.ctx)  # the configured command source (hil.command_source)
         self.thrust: list[tuple[int, float]] = []
         self.diag: list[dict] = []
         self.sent: set[int] = set()
@@ -192,7 +193,9 @@ class Probe:
         """Publish one command; returns the index of the first THRUST that can answer it."""
         at = len(self.thrust)
         self.sent.add(ns)
-        self.pub.publish(self.cv.wrench_msg(gamma, ns))
+        msg = self.cv.wrench_msg(gamma, ns)
+        msg.header.frame_id = SOURCE  # the command names its sender (contract.py; riser_plant.arbitration)
+        self.pub.publish(msg)
         return at
 
     def command(self, gamma: float, ns: int | None = None, timeout: float = 20.0) -> tuple[int, float]:
