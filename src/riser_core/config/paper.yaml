@@ -144,6 +144,8 @@
       clock_period: 0.0         # /clock every this many simulated seconds; 0 = every sample
       watchdog_timeout: 0.5     # actuator: no command for this long (wall) -> zero thrust [s]
       autostart: true           # actuator: configure and activate itself at start
+      checkpoint: ""            # controller: write its state here (JSON, atomically) at every output period; "" = off
+      resume: false             # controller: start from the checkpoint file (refused if written by another law/gains)
     output:
       period: 0.05      # trace and field sample period [s]
       band: 1.0         # settling band on |p(w,t)| [m]
