@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from riser_msgs_py.diagnostics import DIAGNOSTICS, DIAGNOSTICS_TYPE, QOS_DIAGNOSTICS
+
 NAMESPACE = "/riser"
 
 # ---- control loop (every sample) ----
@@ -98,4 +100,7 @@ TOPICS = {
     PLANT_STATE: TopicSpec(PLANT_STATE, "sensor_msgs/msg/JointState", QOS_MONITOR),
     CONTROLLER_STATE: TopicSpec(CONTROLLER_STATE, "sensor_msgs/msg/JointState", QOS_MONITOR),
     PLANT_METRICS: TopicSpec(PLANT_METRICS, "sensor_msgs/msg/JointState", QOS_LATCHED),
+    # node health, 1 Hz wall time per node (riser_msgs_py.diagnostics; the ROS convention's topic)
+    DIAGNOSTICS: TopicSpec(DIAGNOSTICS, DIAGNOSTICS_TYPE, QOS_DIAGNOSTICS),
 }
+

@@ -124,9 +124,64 @@ class Diagnostics:
         self.node.destroy_publisher(self.pub)
 
 
-def health_line(latest: Mapping[str, dict], expected: list[str]) -> str:
+# ---- level rules (README "Diagnostics"): pure functions, so that they are tested without a graph ----
+LATE_WARN = 0.01  # late samples in the last report period: more than 1 % -> WARN
+LATE_ERROR = 0.5  # half or more -> ERROR (the loop is not closed in time)
+RATE_WARN = 0.9  # measured sample rate below 90 % of the expected one -> WARN
+
+
+def late_level(late: int, samples: int) -> tuple[int, str]:
+    """Level of `late` late samples out of `samples` closed in the last report period."""
+    if samples <= 0 or late <= 0:
+        return OK, "ok"
+    frac = late / samples
+    if frac >= LATE_ERROR:
+        return ERROR, f"{late} of {samples} samples late in the last period"
+    if frac > LATE_WARN:
+        return WARN, f"{late} of {samples} samples late in the last period ({100 * frac:.1f} %)"
+    return OK, "ok"
+
+
+def rate_level(rate_hz: float, expected_hz: float) -> tuple[int, str]:
+    """Level of a measured rate against the expected one (expected <= 0: none expected, e.g. lockstep)."""
+    if expected_hz > 0 and rate_hz < RATE_WARN * expected_hz:
+        return WARN, f"sample rate {rate_hz:.1f} Hz, expected {expected_hz:.1f} Hz"
+    return OK, "ok"
+
+
+class Window:
+    """Counters since the previous report (`delta`) and the wall time it spans, for rates per report period."""
+
+    def __init__(self) -> None:
+        import time
+
+        self._clock = time.monotonic
+        self._last: dict[str, float] = {}
+        self._t = self._clock()
+        self.span = 0.0
+
+    def advance(self) -> float:
+        """Start a new window; returns the span [s] of the one that ended."""
+        now = self._clock()
+        self.span, self._t = now - self._t, now
+        return self.span
+
+    def delta(self, key: str, total: float) -> float:
+        """How much `total` grew since the last call for this key."""
+        d = total - self._last.get(key, 0.0)
+        self._last[key] = total
+        return d
+
+    def rate(self, key: str, total: float) -> float:
+        """delta per second of the current span (call advance() first)."""
+        d = self.delta(key, total)
+        return d / self.span if self.span > 0 else 0.0
+
+
+def health_line(latest: Mapping[str, dict], expected: list[str], worst: Mapping[str, int] | None = None) -> str:
     """One line for the end of a run: `name LEVEL (message)` for every expected node, STALE if it never
-    reported; `latest` maps node name -> read_status() of its last report."""
+    reported; `latest` maps node name -> read_status() of its last report. With `worst` (node name -> the
+    worst level it reported), a node now better than its worst says so: `controller OK [was ERROR]`."""
     parts = []
     for name in expected:
         st = latest.get(name)
@@ -134,5 +189,7 @@ def health_line(latest: Mapping[str, dict], expected: list[str]) -> str:
             parts.append(f"{name} STALE (no report)")
             continue
         text = LEVEL_NAMES.get(st["level"], str(st["level"]))
-        parts.append(f"{name} {text}" + ("" if st["message"] in ("", "ok") else f" ({st['message']})"))
+        part = f"{name} {text}" + ("" if st["message"] in ("", "ok") else f" ({st['message']})")
+        was = (worst or {}).get(name, st["level"])
+        parts.append(part + (f" [was {LEVEL_NAMES.get(was, str(was))}]" if was > st["level"] else ""))
     return "health: " + ", ".join(parts)

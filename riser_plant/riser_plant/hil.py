@@ -115,6 +115,12 @@ class Monitor:
                       node.create_subscription(PathMsg, c.PROFILE, self.on_profile, c.QOS_MONITOR),
                       node.create_subscription(JointState, c.PLANT_METRICS, self.on_metrics, c.QOS_LATCHED)]
         self.armed = False
+        from riser_msgs_py import diagnostics as dg
+
+        self.dg = dg
+        self.health: dict[str, dict] = {}  # node name -> its latest /diagnostics status (diagnostics.read_status)
+        self.health_worst: dict[str, int] = {}  # node name -> the worst level it reported during the run
+        node.create_subscription(self.dg_type(), dg.DIAGNOSTICS, self.on_diagnostics, dg.QOS_DIAGNOSTICS)
         self.first_row_wall: float | None = None  # time.monotonic() when the first plant state arrived
         self.spawned_wall: float | None = None  # when the nodes were started
 
@@ -125,7 +131,20 @@ class Monitor:
             self.armed = True
         return self.armed
 
+    @staticmethod
+    def dg_type():
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        return DiagnosticArray
+
+    def on_diagnostics(self, msg) -> None:
+        for status in msg.status:
+            st = self.dg.read_status(status)
+            self.health[st["name"]] = st
+            self.health_worst[st["name"]] = max(self.health_worst.get(st["name"], 0), st["level"])
+
     def on_plant(self, msg) -> None:
+
         if self.first_row_wall is None:
             self.first_row_wall = time.monotonic()
         self.rows.plant[self.cv.stamp_ns(msg.header.stamp)] = self.cv.read_joint_state(msg)
@@ -163,6 +182,10 @@ def run_hil(args: argparse.Namespace) -> int:
     if args.rtf is not None:
         hil["hil.real_time_factor"] = args.rtf
     params = merge(params, hil, "riser-hil")
+    if params["hil.resume"]:
+        raise RiserError("hil.resume is for restarting a controller into the running graph of a run (README "
+                         "\"Crash and restart\"), not for starting one: start riser-hil without it")
+
     if float(params["control.period"]) == 0.0:
         raise RiserError("riser-hil needs --control-period > 0 (the sensor sample period of the graph), e.g. 0.001")
     scenario = Scenario(params, args.duration)  # validates everything (stability, periods, controller) first
@@ -178,6 +201,11 @@ def run_hil(args: argparse.Namespace) -> int:
     out: Path = prepare_output_dir(args.out)
     (out / "logs").mkdir(exist_ok=True)
     param_file = out / "params.yaml"
+    if not params["hil.checkpoint"]:  # a restarted controller resumes from here (README "Crash and restart")
+        default = (out / "controller.checkpoint.json").resolve()
+        params = merge(params, {"hil.checkpoint": str(default)}, "riser-hil")
+        with contextlib.suppress(FileNotFoundError):
+            default.unlink()  # a previous run's checkpoint in this folder is not this run's
     param_file.write_text(to_ros_yaml(params))
     with CpuLatencyRequest(0) if args.cpu_latency_qos else contextlib.nullcontext():
         return _run_graph(args, params, out, param_file)
@@ -230,6 +258,7 @@ def follow_run(executor, mon: Monitor, children: Children, args: argparse.Namesp
     """Spin the monitor until the plant's final metrics arrive, showing progress; returns the exit status
     (0, or 130 on Ctrl-C, EXIT_FAILED if a node died or the time limit passed)."""
     t0 = last_print = time.monotonic()
+    lost: set[str] = set()
     while not mon.done:
         executor.spin_once(timeout_sec=0.05)
         mon.arm()
@@ -238,6 +267,10 @@ def follow_run(executor, mon: Monitor, children: Children, args: argparse.Namesp
             print("riser-hil: interrupted: stopping the graph and writing what was received", file=sys.stderr)
             return 130
         dead = children.dead()
+        for name in set(dead) & RESTARTABLE - lost:  # the plant runs on, the actuator's watchdog stops the thrust
+            lost.add(name)
+            print(restart_hint(name, children.procs[name].returncode, mon.rows.last_t, out), file=sys.stderr, flush=True)
+        dead = [n for n in dead if n not in RESTARTABLE]
         if dead:
             print(f"riser-hil: error: node(s) {', '.join(dead)} exited early; see {out / 'logs'}", file=sys.stderr)
             return EXIT_FAILED
@@ -250,6 +283,22 @@ def follow_run(executor, mon: Monitor, children: Children, args: argparse.Namesp
             print(f"  simulated {mon.rows.last_t:8.2f} / {args.duration:.2f} s, {rate:6.2f}x real time ({args.mode})",
                   file=sys.stderr, flush=True)
     return 0
+
+
+RESTARTABLE = {"controller"}  # a node whose loss the graph survives (README "Crash and restart")
+
+
+def restart_command(out: Path) -> str:
+    """How a user restarts the controller of a run in DIR, resuming its checkpoint."""
+    return (f"ros2 run riser_controller controller --ros-args --params-file {out / 'params.yaml'} "
+            "-p hil.resume:=true")
+
+
+def restart_hint(name: str, status: int | None, t: float, out: Path) -> str:
+    return (f"riser-hil: warning: {name} exited (status {status}) near t = {t:.2f} s; the actuator's watchdog "
+            f"holds zero thrust and the plant runs on. Restart it, resuming its checkpoint, with:\n  "
+            f"{restart_command(out)}\n  (without ros2: {sys.executable} -m riser_controller.controller_node "
+            f"--ros-args --params-file {out / 'params.yaml'} -p hil.resume:=true)")
 
 
 def drain(executor, seconds: float = 0.3) -> None:
@@ -277,10 +326,28 @@ def write_results(mon: Monitor, params: dict, args: argparse.Namespace, out: Pat
     write_outputs(result, out, label, {"hil": {"mode": args.mode, "launcher_wall_s": wall, "plant": timing,
                                                "scheduling": scheduling, "cpu_latency_qos": bool(args.cpu_latency_qos),
                                                "composed": bool(getattr(args, "composed", False)),
-                                               **startup}})
+                                               **startup},
+                                       "diagnostics": diagnostics_summary(mon, args)})
     if not args.no_figures and len(result.trace) > 1:
         run_figures(result, out, label)
     return result
+
+
+def expected_nodes(args: argparse.Namespace) -> list[str]:
+    """The nodes whose /diagnostics the health line lists (STALE if one never reported)."""
+    return [*NODES, *(["recorder"] if args.record else [])]
+
+
+def diagnostics_summary(mon: Monitor, args: argparse.Namespace) -> dict:
+    """summary.json "diagnostics": each node's last status (level as a name too), the worst level it reported
+    during the run, and the health line."""
+    dg, nodes = mon.dg, {}
+    for name in sorted(set(expected_nodes(args)) | set(mon.health)):
+        st = mon.health.get(name)
+        worst = mon.health_worst.get(name, dg.STALE)
+        nodes[name] = ({"level": "STALE", "message": "no report", "worst": "STALE"} if st is None else
+                       {**st, "level": dg.LEVEL_NAMES[st["level"]], "worst": dg.LEVEL_NAMES[worst]})
+    return {"health": dg.health_line(mon.health, expected_nodes(args), mon.health_worst), "nodes": nodes}
 
 
 def startup_figures(mon: Monitor) -> dict:
@@ -301,6 +368,7 @@ def report(result: Result, mon: Monitor, args: argparse.Namespace, out: Path, wa
           f"p(w,end) = {m.final_p_tip:.3f} m, max |tau| = {m.max_abs_tau:.3e} N; late samples "
           f"{int(lat.get('late_samples', 0))}, latency p50 {1e3 * lat.get('latency_p50', np.nan):.3f} ms, "
           f"p99 {1e3 * lat.get('latency_p99', np.nan):.3f} ms; start-up {startup['startup_s']:.2f} s")
+    print(mon.dg.health_line(mon.health, expected_nodes(args), mon.health_worst))
     print(f"results in {out}/ (trace.csv, summary.json, field.npz, params.yaml, logs/"
           f"{', *.png' if not args.no_figures else ''}){f'; bag in {args.record}' if args.record else ''}")
 

@@ -25,6 +25,7 @@ from riser_core.plant import Plant, disturbance_now, new_track
 from riser_core.simulation import steps_in
 from riser_msgs_py import contract as c
 from riser_msgs_py import convert as cv
+from riser_msgs_py import diagnostics as dg
 from riser_msgs_py import monitoring as mon
 from riser_msgs_py.node_utils import load_params, make_executor, refuse_runtime_changes, run_node, startup, warm_up
 
@@ -99,6 +100,12 @@ class PlantNode(Node):
         self.late = 0
         self.last_sent_wall = 0.0
         self.start_timer = self.create_timer(0.02, self.try_start)
+        self.window = dg.Window()
+        self.lat_seen = 0  # latencies already reported
+        self.diag = dg.Diagnostics(self, hardware_id=f"FD vessel-riser model, N = {self.plant.grid.N}",
+                                   extra=self.diag_values)
+        self.diag.set("mode", self.mode)
+        self.diag.count("resends", 0)
         self.get_logger().info(
             f"plant ready: N = {self.plant.grid.N}, dt = {self.plant.dt:g} s, sample period {self.period:g} s, "
             f"mode {self.mode}, duration {self.duration:g} s")
@@ -214,6 +221,9 @@ class PlantNode(Node):
         if not self.finished and time.monotonic() - self.last_sent_wall > float(self.params["hil.resend_timeout"]):
             self.get_logger().warn(f"no thrust for t = {self.t_ns / 1e9:.6f} s yet: re-sending its sensors")
             self.publish_sample()
+            self.diag.count("resends")
+            if self.k > 0:  # sample 0 waits for discovery: start-up, not a fault
+                self.diag.raise_level(dg.WARN, f"no thrust for t = {self.t_ns / 1e9:.6f} s: sensors re-sent")
 
     def seconds_to_tick(self) -> float | None:
         """Realtime: wall seconds until the current sample's period ends (the next sample instant)."""
@@ -247,6 +257,7 @@ class PlantNode(Node):
         self.k += 1
         if not np.all(np.abs(self.plant.p) < self.limit):  # also catches inf and nan
             self.get_logger().error(f"the closed loop diverged at t = {self.t_ns / 1e9:g} s: stopping")
+            self.diag.hold("diverged", dg.ERROR, f"diverged at t = {self.t_ns / 1e9:g} s: stopped")
             self.finish(diverged=True)
             return
         if self.samples_total >= 0 and self.k >= self.samples_total:
@@ -300,7 +311,27 @@ class PlantNode(Node):
             f"{self.t_ns / 1e9 / (time.monotonic() - self.start_wall):.2f}x real time")
 
 
+    def diag_values(self) -> dict:
+        """Per-report values and the late-sample level (riser_msgs_py.diagnostics.late_level, realtime)."""
+        self.window.advance()
+        samples = self.window.delta("samples", self.k)
+        late = self.window.delta("late", self.late)
+        if self.mode == "realtime" and self.pacing:
+            self.diag.raise_level(*dg.late_level(int(late), int(samples)))
+        lat = self.latency.values[self.lat_seen:self.latency.n]
+        self.lat_seen = self.latency.n
+        expected = self.rtf / self.period if self.mode == "realtime" and self.pacing and not self.finished else 0.0
+        state = ("diverged" if "diverged" in self.diag.held else "finished" if self.finished else
+                 "running" if self.started else "waiting for the graph")
+        return {"state": state, "samples": self.k, "late_samples": self.late, "late_last_period": int(late),
+                "sample_rate_hz": round(samples / self.window.span, 3) if self.window.span > 0 else 0.0,
+                "expected_rate_hz": round(expected, 3), "t_s": self.t_ns / 1e9,
+                "latency_mean_ms": round(1e3 * float(lat.mean()), 4) if lat.size else "nan",
+                "latency_max_ms": round(1e3 * float(lat.max()), 4) if lat.size else "nan"}
+
+
 def spin_plant(node: PlantNode, executor=None, drain=None) -> None:
+
     """Spin until shutdown; in realtime mode wake exactly at each sample instant (no periodic timer, whose
     phase against the start time would be arbitrary) and close the sample there, serving callbacks between.
 

@@ -26,6 +26,7 @@ from rosgraph_msgs.msg import Clock
 from riser_plant import rosbag2
 from riser_msgs_py import contract as c
 from riser_msgs_py import convert as cv
+from riser_msgs_py import diagnostics as dg
 from riser_msgs_py.node_utils import run_node
 from riser_plant.recorder_node import message_class
 
@@ -68,6 +69,12 @@ class PlayerNode(Node):
         self.pubs = {t: self.create_publisher(message_class(bag.topics[t].msgtype), t, recorded_qos(bag.topics[t]))
                      for t in played}
         self.pub_clock = self.create_publisher(Clock, c.CLOCK, c.QOS_CLOCK) if self.clock else None
+        self.window = dg.Window()
+        self.published = 0
+        self.behind_max = 0.0  # the latest a message went out after its time in this report period [s]
+        # play() does not spin: it publishes its report itself (maybe_report), hence the long timer period
+        self.diag = dg.Diagnostics(self, hardware_id=f"bag {path}", period_s=3600.0, extra=self.diag_values)
+        self.next_report = 0.0
         self.get_logger().info(f"playing {len(self.items)} messages of {len(played)} topics from {path} "
                                f"at rate {self.rate:g}{' with /clock' if self.clock else ''}")
 
@@ -80,6 +87,7 @@ class PlayerNode(Node):
         missing = [p.topic_name for p in pubs if p.get_subscription_count() == 0]
         if missing and self.wait_subscribers > 0:
             self.get_logger().warn(f"no subscriber for {', '.join(missing)} after {self.wait_subscribers:g} s: playing")
+            self.diag.raise_level(dg.WARN, f"no subscriber for {', '.join(missing)}")
 
     def play_once(self) -> int:
         """Publish every item at its time; returns the number published."""
@@ -97,7 +105,23 @@ class PlayerNode(Node):
                 clock_ns = item.stamp_ns
                 self.pub_clock.publish(cv.clock_msg(clock_ns))
             self.pubs[item.topic].publish(item.data)
+            self.published += 1
+            self.behind_max = max(self.behind_max, time.perf_counter() - target)
+            self.maybe_report()
         return len(self.items)
+
+    def maybe_report(self, force: bool = False) -> None:
+        """The /diagnostics report, once per wall second (between messages) and at the end."""
+        now = time.monotonic()
+        if force or now >= self.next_report:
+            self.next_report = now + 1.0
+            self.diag.publish()
+
+    def diag_values(self) -> dict:
+        self.window.advance()
+        behind, self.behind_max = self.behind_max, 0.0
+        return {"messages": self.published, "message_rate_hz": round(self.window.rate("messages", self.published), 3),
+                "behind_max_ms": round(1e3 * behind, 3), "rate": self.rate}
 
     def play(self) -> None:
         if self.wait_subscribers > 0:
@@ -107,6 +131,8 @@ class PlayerNode(Node):
             total += self.play_once()
         for pub in self.pubs.values():
             pub.wait_for_all_acked(Duration(seconds=5))
+        self.maybe_report(force=True)
+
         self.get_logger().info(f"played {total} messages")
 
 

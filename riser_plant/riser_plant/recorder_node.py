@@ -28,9 +28,10 @@ from rclpy.signals import SignalHandlerOptions
 
 from riser_plant import rosbag2
 from riser_msgs_py import contract as c
+from riser_msgs_py import diagnostics as dg
 from riser_msgs_py.node_utils import make_executor, run_node
 
-RECORDABLE = (*c.RISER_TOPICS, c.CLOCK)
+RECORDABLE = (*c.RISER_TOPICS, c.CLOCK, c.DIAGNOSTICS)
 READER_DEPTH = 5000  # messages a subscription may queue: 5 s of one 1 kHz topic
 
 
@@ -91,6 +92,8 @@ class RecorderNode(Node):
         self.create_timer(flush_period, self.writer.flush)
         self.started = time.monotonic()
         self.ready_timer = self.create_timer(0.02, self.check_ready)
+        self.window = dg.Window()
+        self.diag = dg.Diagnostics(self, hardware_id=f"bag {bag}", extra=self.diag_values)
         self.get_logger().info(f"recording {len(chosen)} topics into {bag}")
 
     def subscribe(self, name: str) -> None:
@@ -116,11 +119,21 @@ class RecorderNode(Node):
             return
         if waiting:
             self.get_logger().warn(f"no publisher yet for {', '.join(waiting)}: recording anyway")
+            self.diag.raise_level(dg.WARN, f"no publisher for {', '.join(waiting)} at start")
         self.ready_timer.cancel()
         print("recorder: ready", flush=True)
 
+    def diag_values(self) -> dict:
+        """Per-report values: messages written (in all and per topic) and the write rate."""
+        self.window.advance()
+        total = sum(t.count for t in self.writer.topics.values())
+        return {"messages": total, "message_rate_hz": round(self.window.rate("messages", total), 3),
+                "recording": "ready" if self.ready_timer.is_canceled() else "waiting for publishers",
+                **{f"messages {t.name}": t.count for t in self.writer.topics.values()}}
+
     @property
     def over(self) -> bool:
+
         return self.duration > 0 and time.monotonic() - self.started >= self.duration
 
 

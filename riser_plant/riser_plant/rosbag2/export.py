@@ -59,19 +59,37 @@ def export_csv(bag: Bag, out: Path, topics: Optional[Sequence[str]] = None) -> l
     paths = []
     for topic in topics or list(bag.topics):
         rows, columns = [], {}
+        diagnostic = bag.topics[topic].msgtype == DIAGNOSTIC_ARRAY
         for log_ns, msg in bag.decoded(topic):
             st = stamp_ns(msg)
-            row = {"stamp": math.nan if st is None else st / NS_PER_S, "log_time": log_ns / NS_PER_S, **flatten(msg)}
-            columns.update(dict.fromkeys(row))
-            rows.append(row)
+            head = {"stamp": math.nan if st is None else st / NS_PER_S, "log_time": log_ns / NS_PER_S}
+            for row in (diagnostic_rows(head, msg) if diagnostic else [{**head, **flatten(msg)}]):
+                columns.update(dict.fromkeys(row))
+                rows.append(row)
         path = out / topic_csv_name(topic)
         with open(path, "w", newline="") as fh:
             writer = csv.writer(fh)
             writer.writerow(columns)
             for row in rows:
-                writer.writerow([repr(row.get(c, math.nan)) for c in columns])
+                writer.writerow([cell(row.get(c, math.nan)) for c in columns])
         paths.append(path)
     return paths
+
+
+DIAGNOSTIC_ARRAY = "diagnostic_msgs/msg/DiagnosticArray"
+
+
+def diagnostic_rows(head: dict, msg) -> list[dict]:
+    """A DiagnosticArray as one row per status: name, level (0 OK, 1 WARN, 2 ERROR, 3 STALE), message,
+    hardware_id, then every KeyValue as its own column (text, as published)."""
+    return [{**head, "name": s.name, "level": int(s.level), "message": s.message, "hardware_id": s.hardware_id,
+             **{kv.key: kv.value for kv in s.values}} for s in msg.status]
+
+
+def cell(value) -> str:
+    """A CSV cell: numbers with repr precision, text as it is."""
+    return value if isinstance(value, str) else repr(value)
+
 
 
 def run_rows(bag: Bag) -> Rows:
