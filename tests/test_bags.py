@@ -21,7 +21,7 @@ REPO = Path(__file__).resolve().parents[1]
 REFERENCE = REPO / "bags" / "paper_lockstep_3s"
 SENSORS = ("/riser/sensors/displacement", "/riser/sensors/slope", "/riser/sensors/shear")
 ALL = (*SENSORS, "/riser/command", "/riser/thrust", "/riser/profile", "/riser/plant/state",
-       "/riser/controller/state", "/riser/plant/metrics", "/clock")
+       "/riser/controller/state", "/riser/plant/metrics", "/clock", "/diagnostics")
 
 
 def riser_bag(*args: str, env: dict | None = None, timeout: float = 120) -> subprocess.CompletedProcess:
@@ -300,6 +300,13 @@ def test_export_writes_csvs_and_the_figures(hil_run, tmp_path):
     cmd = np.genfromtxt(tmp_path / "exp" / "riser_command.csv", delimiter=",", names=True)
     assert len(cmd) == bag.topics["/riser/command"].count
     assert list(cmd.dtype.names[:3]) == ["stamp", "log_time", "wrenchforcex"]
+    import csv  # /diagnostics: one row per node status, the KeyValues as columns
+
+    with open(tmp_path / "exp" / "diagnostics.csv") as fh:
+        diag = list(csv.DictReader(fh))
+    assert {r["name"] for r in diag} == {"plant", "controller", "backlash_actuator", "recorder"}
+    assert {r["level"] for r in diag} <= {"0", "1", "2"} and all(r["name"] != "plant" or r["mode"] == "lockstep"
+                                                                 for r in diag)
     # the recorded run comes out as riser-hil's own outputs: one assembler, the same numbers to the last bit
     exported = read_trace(tmp_path / "exp" / "trace.csv")
     assert list(exported) == list(trace) and all(np.array_equal(exported[c], trace[c]) for c in trace)
