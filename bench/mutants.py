@@ -30,14 +30,14 @@ COPY = ("src", "riser_msgs_py", "riser_plant", "riser_controller", "tests", "bag
 FAST_TESTS = ("tests/test_laws.py", "tests/test_backlash.py", "tests/test_controllers.py", "tests/test_drivers.py",
               "tests/test_fd_validation.py", "tests/test_energy.py", "tests/test_loads.py", "tests/test_convert.py",
               "tests/test_metrics.py", "tests/test_thruster.py", "tests/test_hil_controller.py",
-              "tests/test_registry.py")
+              "tests/test_registry.py", "tests/test_checkpoint.py", "tests/test_diagnostics.py")
 SLOW = "not boundscheck and not recompiles"  # the two subprocess-compiling registry tests
 
 
 @dataclass(frozen=True)
 class Mutant:
     name: str
-    area: str  # laws | actuator | stencil | loads | metrics | message
+    area: str  # laws | actuator | stencil | loads | metrics | message | restart | diag
     file: str
     old: str
     new: str
@@ -46,6 +46,7 @@ class Mutant:
 
 K, L, A, P = "src/riser_core/kernels.py", "src/riser_core/laws.py", "src/riser_core/actuator.py", "src/riser_core/plant.py"
 CV = "riser_msgs_py/riser_msgs_py/convert.py"
+CK, DG = "src/riser_core/checkpoint.py", "riser_msgs_py/riser_msgs_py/diagnostics.py"
 MUTANTS = (
     # ---- controller laws ----
     Mutant("beta_dropped_14", "laws", L, "lam * beta * alpha  # (14)", "lam * alpha  # (14)",
@@ -126,6 +127,14 @@ MUTANTS = (
     Mutant("stamp_microseconds", "message", CV, "return Time(sec=int(ns // NS_PER_S), nanosec=int(ns % NS_PER_S))",
            "return Time(sec=int(ns // NS_PER_S), nanosec=int(ns % NS_PER_S) // 1000)",
            "stamps written in microseconds in the nanosec field"),
+    # ---- diagnostics and checkpoints (issue 10) ----
+    Mutant("checkpoint_not_restored", "restart", CK, "        controller.state[STATE[name]] = value\n",
+           "        pass\n", "a resumed controller starts from its initial estimates (the checkpoint is read, not loaded)"),
+    Mutant("diag_level_never_raised", "diag", DG, "        if level > self._event[0]:\n            self._event = (level, message)",
+           "        if level > STALE:\n            self._event = (level, message)",
+           "Diagnostics.raise_level never raises the level: every event is reported as OK"),
+    Mutant("late_rule_never_warns", "diag", DG, "    if frac > LATE_WARN:", "    if frac > 1.0:",
+           "late samples above 1 % in a report period are not a WARN"),
 )
 
 

@@ -90,3 +90,70 @@ def test_a_broken_file_is_one_clear_error(tmp_path, text, match):
         ck.restore(path, Controller("adaptive_inverse", default_params(), 0.01))
     with pytest.raises(ConfigError, match="cannot read"):
         ck.read(tmp_path / "missing.json")
+
+
+# ---- the controller node resuming (built in this process: no spawning; ROS domain 228) ----
+@pytest.fixture
+def context(tmp_path, monkeypatch):
+    rclpy = pytest.importorskip("rclpy")
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    monkeypatch.setenv("ROS_LOG_DIR", str(tmp_path / "roslog"))
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=228)
+    yield ctx
+    rclpy.shutdown(context=ctx)
+
+
+def controller_node(context, **values):
+    from rclpy.parameter import Parameter
+
+    from riser_controller.controller_node import ControllerNode
+
+    return ControllerNode("controller_under_test", context=context, parameter_overrides=[
+        Parameter(k, value=v) for k, v in {"control.controller": "adaptive_inverse_hil", "control.period": 0.01,
+                                           **values}.items()])
+
+
+def test_the_controller_node_resumes_the_estimates_and_the_stamp(context, tmp_path):
+    ctrl = learned()
+    path = tmp_path / "c.json"
+    ck.write(path, ctrl, 2_990_000_000)
+    node = controller_node(context, **{"hil.checkpoint": str(path), "hil.resume": True})
+    try:
+        for i, name in enumerate(STATE.names):
+            assert node.controller.state[i] == (0.0 if name in ("init", "samples") else ctrl.state[i]), name
+        assert node.last_ns == 2_990_000_000 and node.last_command == ctrl.state[STATE["gamma"]]
+        # it keeps writing the same file: a sample newer than the checkpoint, at the output period, is learned on
+        from builtin_interfaces.msg import Time
+
+        for index in range(3):
+            node.on_signal(Time(sec=3, nanosec=0), index, 0.1)
+        assert node.last_ns == 3_000_000_000 and ck.read(path).stamp_ns == 3_000_000_000
+    finally:
+        node.destroy_node()
+
+
+@pytest.mark.parametrize("values, needle", [
+    ({"hil.resume": True}, "hil.resume is true but hil.checkpoint (the checkpoint file) is not set"),
+    ({"hil.resume": True, "control.controller": "adaptive_inverse"}, "written by controller 'adaptive_inverse_hil', "
+     "this controller runs 'adaptive_inverse': refused"),
+])
+def test_a_foreign_or_missing_checkpoint_is_one_fatal_line_and_exit_2(context, tmp_path, capfd, values, needle):
+    path = tmp_path / "c.json"
+    ck.write(path, learned(samples=5), 50_000_000)
+    if "control.controller" in values:
+        values = {**values, "hil.checkpoint": str(path)}
+    with pytest.raises(SystemExit) as exc:
+        controller_node(context, **values)
+    assert exc.value.code == 2
+    fatal = [ln for ln in capfd.readouterr().err.splitlines() if "FATAL" in ln]
+    assert len(fatal) == 1 and needle in fatal[0], fatal
+
+
+def test_riser_hil_refuses_resume_in_one_line(tmp_path, capsys):
+    from riser_plant.hil import main
+
+    assert main(["--duration", "1", "--out", str(tmp_path / "run"), "--set", "hil.resume=true"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "riser-hil: error: hil.resume is for restarting" in err
+    assert not (tmp_path / "run").exists()  # refused before anything was written

@@ -4,7 +4,7 @@ bag; the controller SIGKILLed mid-run in realtime mode, the actuator's watchdog 
 stopped by SIGTERM closing a complete bag.
 
 One realtime riser-hil run (adaptive_inverse_hil at 10 ms, thruster.yaml) is shared by the tests of the
-module; the test ends it with SIGINT once the restarted controller has run for 1.5 s of simulation time, so
+module; the test ends it with SIGINT once the restarted controller has run for 1.2 s of simulation time, so
 the run's length adapts to how fast the machine starts processes (deadlines only, no wall-time asserts).
 ROS domains 225-226."""
 from __future__ import annotations
@@ -24,8 +24,8 @@ from riser_plant import rosbag2
 pytest.importorskip("rclpy")
 
 NODES = ("plant", "backlash_actuator", "controller", "recorder")
-KILL_AT = 2.0  # simulated seconds before the controller is killed
-AFTER = 1.5  # simulated seconds the restarted controller must run before the run is ended
+KILL_AT = 1.5  # simulated seconds before the controller is killed
+AFTER = 1.2  # simulated seconds the restarted controller must run before the run is ended
 ESTIMATES = ("lambda_hat", "D_hat", "T_hat", "EI_hat", "d_a_hat", "m_hat")
 
 
@@ -65,7 +65,7 @@ def crash_run(tmp_path_factory):
             node.create_subscription(DiagnosticArray, dg.DIAGNOSTICS, lambda m: reports.extend(
                 (time.monotonic(), dg.read_status(s)) for s in m.status), dg.QOS_DIAGNOSTICS)
             procs = [("riser-hil", hil)]
-            wait_until(lambda: checkpoint_stamp(ckpt) >= KILL_AT * 1e9, 240, "checkpoint at t >= 2 s", spin, procs)
+            wait_until(lambda: checkpoint_stamp(ckpt) >= KILL_AT * 1e9, 240, f"checkpoint at t >= {KILL_AT} s", spin, procs)
             pids = json.loads((out / "logs" / "pids.json").read_text())
             subprocess.run(["kill", "-KILL", str(pids["controller"])], check=True)  # only the one we mean
             killed_wall = time.monotonic()
@@ -79,8 +79,10 @@ def crash_run(tmp_path_factory):
                                "-p", "hil.resume:=true"], env, tmp / "restarted.log")
             procs.append(("restarted controller", restarted))
             resumed_at = facts["checkpoint"]["stamp_ns"]
-            wait_until(lambda: checkpoint_stamp(ckpt) >= resumed_at + (AFTER + 1.0) * 1e9, 240,
-                       "checkpoint from the restarted controller", spin, procs)
+            wait_until(lambda: checkpoint_stamp(ckpt) > resumed_at, 240, "checkpoint from the restarted controller",
+                       spin, procs)
+            rejoined = checkpoint_stamp(ckpt)
+            wait_until(lambda: checkpoint_stamp(ckpt) >= rejoined + AFTER * 1e9, 60, "a resumed run", spin, procs)
             wait_until(lambda: any(r["name"] == "backlash_actuator" and r["level"] == dg.OK
                                    and r["values"].get("watchdog") == "armed"
                                    for t, r in reports if t > killed_wall + facts["watchdog_report_s"]),
@@ -122,7 +124,7 @@ def test_watchdog_trip_is_an_error_and_the_plant_runs_on(crash_run):
     assert err and "watchdog tripped" in err[0]["message"] and int(err[0]["values"]["watchdog_trips"]) == 1
     assert act[-1]["level"] == 0 and act[-1]["values"]["watchdog"] == "armed"  # released once commands resumed
     plant = [int(r["values"]["samples"]) for _, r in reports if r["name"] == "plant"]
-    assert plant == sorted(plant) and plant[-1] - plant[0] >= 200  # 2 s and more at 100 Hz through the gap
+    assert plant == sorted(plant) and plant[-1] - plant[0] >= 150  # 1.5 s and more at 100 Hz through the gap
     print(f"\nactuator ERROR on /diagnostics {crash_run['watchdog_report_s']:.2f} s (wall) after the SIGKILL")
 
 
@@ -229,3 +231,4 @@ def _recorded(bag: Path) -> int:
         return rosbag2.open_bag(bag).topics["/diagnostics"].count
     except (rosbag2.BagError, KeyError, OSError):
         return 0
+

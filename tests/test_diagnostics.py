@@ -45,3 +45,26 @@ def test_levels_held_and_events_reset_after_publication():
         node.destroy_node()
     finally:
         rclpy.shutdown()
+
+
+def test_level_rules_late_samples_and_rate():
+    # README "Diagnostics": > 1 % late in a report period WARN, half or more ERROR; rate below 90 % WARN
+    assert dg.late_level(0, 100) == (dg.OK, "ok") and dg.late_level(1, 100) == (dg.OK, "ok")  # 1 % is fine
+    assert dg.late_level(2, 100)[0] == dg.WARN and "2 of 100" in dg.late_level(2, 100)[1]
+    assert dg.late_level(50, 100)[0] == dg.ERROR and dg.late_level(3, 0) == (dg.OK, "ok")
+    assert dg.rate_level(89.9, 100.0)[0] == dg.WARN and dg.rate_level(90.0, 100.0) == (dg.OK, "ok")
+    assert dg.rate_level(0.0, 0.0) == (dg.OK, "ok")  # lockstep: no rate expected
+
+
+def test_health_line_says_when_a_node_was_worse_during_the_run():
+    latest = {"plant": {"level": dg.OK, "message": "ok"}, "backlash_actuator": {"level": dg.OK, "message": "ok"}}
+    line = dg.health_line(latest, ["plant", "backlash_actuator"], {"plant": dg.OK, "backlash_actuator": dg.ERROR})
+    assert line == "health: plant OK, backlash_actuator OK [was ERROR]"
+
+
+def test_window_rates():
+    w = dg.Window()
+    w._clock = iter([1.0, 3.0, 4.0]).__next__  # injected time: no wall-clock dependence
+    w._t = w._clock()
+    assert w.advance() == 2.0 and w.rate("n", 10) == 5.0
+    assert w.advance() == 1.0 and w.rate("n", 13) == 3.0 and w.delta("m", 4) == 4
