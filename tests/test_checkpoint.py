@@ -54,6 +54,19 @@ def test_restart_history_keeps_every_estimate_and_restarts_the_differences(tmp_p
     assert fresh.state[STATE["v0"]] == 0.0
 
 
+def test_the_background_writer_writes_the_latest_state_submitted(tmp_path):
+    path = tmp_path / "c.json"
+    writer = ck.BackgroundWriter(path)
+    for k in range(50):
+        writer.submit(ck.take(learned(samples=2), k).to_json())
+    writer.close()
+    assert ck.read(path).stamp_ns == 49 and 1 <= writer.written <= 50 and writer.errors == 0
+    bad = ck.BackgroundWriter(tmp_path / "missing" / "c.json")
+    bad.submit("{}")
+    bad.close()
+    assert bad.errors == 1 and bad.last_error
+
+
 def test_the_file_is_replaced_atomically_and_leaves_no_temporary(tmp_path):
     path = tmp_path / "c.json"
     ctrl = learned(samples=10)
@@ -128,6 +141,7 @@ def test_the_controller_node_resumes_the_estimates_and_the_stamp(context, tmp_pa
 
         for index in range(3):
             node.on_signal(Time(sec=3, nanosec=0), index, 0.1)
+        node.checkpoints.close()  # the writer thread has written what was submitted
         assert node.last_ns == 3_000_000_000 and ck.read(path).stamp_ns == 3_000_000_000
     finally:
         node.destroy_node()
@@ -135,6 +149,7 @@ def test_the_controller_node_resumes_the_estimates_and_the_stamp(context, tmp_pa
 
 @pytest.mark.parametrize("values, needle", [
     ({"hil.resume": True}, "hil.resume is true but hil.checkpoint (the checkpoint file) is not set"),
+    ({"hil.checkpoint": "/nonexistent-dir/c.json"}, "hil.checkpoint: the folder of /nonexistent-dir/c.json does not"),
     ({"hil.resume": True, "control.controller": "adaptive_inverse"}, "written by controller 'adaptive_inverse_hil', "
      "this controller runs 'adaptive_inverse': refused"),
 ])

@@ -12,6 +12,8 @@ and answers only samples newer than the checkpoint. Health on /diagnostics (rise
 from __future__ import annotations
 
 import time
+from pathlib import Path
+
 
 from geometry_msgs.msg import PointStamped, Vector3Stamped, WrenchStamped
 from rclpy.node import Node
@@ -47,6 +49,9 @@ class ControllerNode(Node):
             self.last_sample_ns = cv.seconds_to_ns(duration) - self.period_ns if duration > 0 else -1
             self.checkpoint_path = str(params["hil.checkpoint"])
             self.resumed: checkpoint.Checkpoint | None = None
+            if self.checkpoint_path and not Path(self.checkpoint_path).parent.is_dir():
+                raise ConfigError(f"hil.checkpoint: the folder of {self.checkpoint_path} does not exist")
+
             if params["hil.resume"]:
                 if not self.checkpoint_path:
                     raise ConfigError("hil.resume is true but hil.checkpoint (the checkpoint file) is not set")
@@ -78,7 +83,9 @@ class ControllerNode(Node):
         self.diag = dg.Diagnostics(self, hardware_id=f"controller {self.controller.name}", extra=self.diag_values)
         self.diag.set("controller", self.controller.name)
         self.diag.set("checkpoint", self.checkpoint_path or "off")
-        for key in ("samples", "resent_answered", "incomplete_dropped", "checkpoints_written", "checkpoint_errors"):
+        self.checkpoints = checkpoint.BackgroundWriter(Path(self.checkpoint_path)) if self.checkpoint_path else None
+        self.checkpoint_errors_seen = 0
+        for key in ("samples", "resent_answered", "incomplete_dropped"):
             self.diag.count(key, 0)
         self.get_logger().info(f"controller {self.controller.name} at {self.period_ns / 1e9:g} s")
         if self.resumed is not None:
@@ -116,13 +123,9 @@ class ControllerNode(Node):
                 self.write_checkpoint(ns)
 
     def write_checkpoint(self, ns: int) -> None:
-        """The state after sample `ns`, atomically (after the command is out: off the loop's critical path)."""
-        try:
-            checkpoint.write(self.checkpoint_path, self.controller, ns)
-            self.diag.count("checkpoints_written")
-        except OSError as exc:
-            self.diag.count("checkpoint_errors")
-            self.diag.raise_level(dg.ERROR, f"checkpoint {self.checkpoint_path} not written: {exc.strerror}")
+        """The state after sample `ns`: its text taken here (microseconds), the file written atomically by the
+        writer's thread (a file system can take milliseconds: never inside the control callback)."""
+        self.checkpoints.submit(checkpoint.take(self.controller, ns).to_json())
 
     def diag_values(self) -> dict:
         """Per-report values: sample rate against the expected one (realtime), last stamp answered."""
@@ -134,8 +137,20 @@ class ControllerNode(Node):
         if steady and rate > 0 and time.monotonic() - self.last_sample_wall < 0.2:
             self.diag.raise_level(*dg.rate_level(rate, self.expected_hz))
         self.prev_rate = rate
-        return {"sample_rate_hz": round(rate, 3), "expected_rate_hz": round(self.expected_hz, 3),
-                "last_stamp_s": max(self.last_ns, 0) / 1e9}
+        out: dict = {"sample_rate_hz": round(rate, 3), "expected_rate_hz": round(self.expected_hz, 3),
+                     "last_stamp_s": max(self.last_ns, 0) / 1e9}
+        if self.checkpoints is not None:
+            w = self.checkpoints
+            out.update(checkpoints_written=w.written, checkpoint_errors=w.errors)
+            if w.errors > self.checkpoint_errors_seen:
+                self.checkpoint_errors_seen = w.errors
+                self.diag.raise_level(dg.ERROR, f"checkpoint {self.checkpoint_path} not written: {w.last_error}")
+        return out
+
+    def destroy_node(self) -> None:
+        if self.checkpoints is not None:
+            self.checkpoints.close()  # the last state submitted reaches the file
+        super().destroy_node()
 
 
 

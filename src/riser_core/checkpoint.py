@@ -67,8 +67,11 @@ def take(controller: Controller, stamp_ns: int) -> Checkpoint:
 
 def write(path: Path, controller: Controller, stamp_ns: int) -> None:
     """Write the checkpoint atomically: a temporary file next to `path`, then os.replace (raises OSError)."""
-    path = Path(path)
-    text = take(controller, stamp_ns).to_json()
+    write_text(Path(path), take(controller, stamp_ns).to_json())
+
+
+def write_text(path: Path, text: str) -> None:
+    """Replace `path` by `text` atomically: a temporary file in the same folder, then os.replace."""
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "w") as fh:
@@ -134,3 +137,54 @@ def restore(path: Path, controller: Controller, restart_history: bool = True) ->
     if restart_history:
         controller.state[list(HISTORY)] = 0.0
     return ck
+
+
+class BackgroundWriter:
+    """Writes checkpoints from a thread, so that the file system never stalls a control callback.
+
+    submit() takes the text of the latest checkpoint (take(...).to_json(), a few microseconds) and returns at
+    once; the thread writes the most recent one submitted (older ones not yet written are superseded: only the
+    latest state matters) atomically with `write_text`. `written` and `errors` count what the thread did;
+    `last_error` is the strerror of the latest failure. close() writes what is pending and ends the thread."""
+
+    def __init__(self, path: Path) -> None:
+        import threading
+
+        self.path = Path(path)
+        self.written = 0
+        self.errors = 0
+        self.last_error = ""
+        self._pending: str | None = None
+        self._lock = threading.Lock()
+        self._wake = threading.Event()
+        self._closed = False
+        self._thread = threading.Thread(target=self._run, name="checkpoint-writer", daemon=True)
+        self._thread.start()
+
+    def submit(self, text: str) -> None:
+        with self._lock:
+            self._pending = text
+        self._wake.set()
+
+    def _run(self) -> None:
+        while True:
+            self._wake.wait()
+            with self._lock:
+                text, self._pending = self._pending, None
+                self._wake.clear()
+                closed = self._closed
+            if text is not None:
+                try:
+                    write_text(self.path, text)
+                    self.written += 1
+                except OSError as exc:
+                    self.errors += 1
+                    self.last_error = exc.strerror or str(exc)
+            if closed:
+                return
+
+    def close(self, timeout: float = 5.0) -> None:
+        with self._lock:
+            self._closed = True
+        self._wake.set()
+        self._thread.join(timeout)
