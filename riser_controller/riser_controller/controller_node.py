@@ -51,7 +51,6 @@ class ControllerNode(Node):
             self.resumed: checkpoint.Checkpoint | None = None
             if self.checkpoint_path and not Path(self.checkpoint_path).parent.is_dir():
                 raise ConfigError(f"hil.checkpoint: the folder of {self.checkpoint_path} does not exist")
-
             if params["hil.resume"]:
                 if not self.checkpoint_path:
                     raise ConfigError("hil.resume is true but hil.checkpoint (the checkpoint file) is not set")
@@ -63,10 +62,7 @@ class ControllerNode(Node):
         self.last_ns = -1 if self.resumed is None else self.resumed.stamp_ns
         self.last_sample_wall = 0.0
         self.prev_rate = 0.0
-
-
         self.last_command = 0.0 if self.resumed is None else self.resumed.state["gamma"]  # a re-send of its sample
-
         self.max_abs_gamma = 0.0
         self.pub_cmd = self.create_publisher(WrenchStamped, c.COMMAND, c.QOS_CONTROL)
         self.msg_cmd = cv.wrench_msg(0.0, 0)  # reused: publish serialises it

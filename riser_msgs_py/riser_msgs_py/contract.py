@@ -103,4 +103,3 @@ TOPICS = {
     # node health, 1 Hz wall time per node (riser_msgs_py.diagnostics; the ROS convention's topic)
     DIAGNOSTICS: TopicSpec(DIAGNOSTICS, DIAGNOSTICS_TYPE, QOS_DIAGNOSTICS),
 }
-

@@ -151,7 +151,6 @@ class BacklashActuatorNode(LifecycleNode):
         self.stop_thrust()
         self.last_command_wall = time.monotonic()  # one zero-thrust message per timeout period
 
-
     @property
     def run_complete(self) -> bool:
         """The last command answered the final sample of hil.duration: zero thrust after it is the normal end."""
@@ -162,13 +161,11 @@ class BacklashActuatorNode(LifecycleNode):
         self.window.advance()
         watchdog = ("off" if not self.active else "armed" if not self.tripped else "waiting for commands"
                     if not self.commands else "run complete: zero thrust" if self.run_complete else "tripped")
-
         return {"lifecycle": self.lifecycle, "watchdog": watchdog,
                 "command_rate_hz": round(self.window.rate("commands", self.commands), 3), "last_tau_N": self.last_tau}
 
 
 def main(args=None) -> int:
-
     return run_node(BacklashActuatorNode, args)
 
 

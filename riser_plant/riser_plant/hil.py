@@ -144,7 +144,6 @@ class Monitor:
             self.health_worst[st["name"]] = max(self.health_worst.get(st["name"], 0), st["level"])
 
     def on_plant(self, msg) -> None:
-
         if self.first_row_wall is None:
             self.first_row_wall = time.monotonic()
         self.rows.plant[self.cv.stamp_ns(msg.header.stamp)] = self.cv.read_joint_state(msg)

@@ -331,7 +331,6 @@ class PlantNode(Node):
 
 
 def spin_plant(node: PlantNode, executor=None, drain=None) -> None:
-
     """Spin until shutdown; in realtime mode wake exactly at each sample instant (no periodic timer, whose
     phase against the start time would be arbitrary) and close the sample there, serving callbacks between.
 

@@ -132,7 +132,6 @@ class PlayerNode(Node):
         for pub in self.pubs.values():
             pub.wait_for_all_acked(Duration(seconds=5))
         self.maybe_report(force=True)
-
         self.get_logger().info(f"played {total} messages")
 
 

@@ -133,7 +133,6 @@ class RecorderNode(Node):
 
     @property
     def over(self) -> bool:
-
         return self.duration > 0 and time.monotonic() - self.started >= self.duration
 
 

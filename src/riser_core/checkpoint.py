@@ -14,6 +14,7 @@ period is not an estimate of this loop. The JSON keeps floats exactly (repr roun
 """
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
@@ -78,17 +79,9 @@ def write_text(path: Path, text: str) -> None:
             fh.write(text)
         os.replace(tmp, path)
     except BaseException:
-        with _quiet():
+        with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
-
-
-class _quiet:
-    def __enter__(self) -> None:
-        return None
-
-    def __exit__(self, *exc: object) -> bool:
-        return True
 
 
 def read(path: Path) -> Checkpoint:
