@@ -57,8 +57,9 @@ def test_restart_history_keeps_every_estimate_and_restarts_the_differences(tmp_p
 def test_the_background_writer_writes_the_latest_state_submitted(tmp_path):
     path = tmp_path / "c.json"
     writer = ck.BackgroundWriter(path)
+    ctrl = learned(samples=2)
     for k in range(50):
-        writer.submit(ck.take(learned(samples=2), k).to_json())
+        writer.submit(ck.take(ctrl, k).to_json())
     writer.close()
     assert ck.read(path).stamp_ns == 49 and 1 <= writer.written <= 50 and writer.errors == 0
     bad = ck.BackgroundWriter(tmp_path / "missing" / "c.json")

@@ -300,10 +300,11 @@ def restart_hint(name: str, status: int | None, t: float, out: Path) -> str:
             f"--ros-args --params-file {out / 'params.yaml'} -p hil.resume:=true)")
 
 
-def drain(executor, seconds: float = 0.3) -> None:
-    """Take in what is still in flight."""
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
+def drain(executor, seconds: float = 0.3, until=None, longest: float = 0.0) -> None:
+    """Take in what is still in flight; then, up to `longest` s in all, until `until()` holds."""
+    start = time.monotonic()
+    while time.monotonic() - start < seconds or (until is not None and not until()
+                                                 and time.monotonic() - start < longest):
         executor.spin_once(timeout_sec=0.05)
 
 
@@ -400,7 +401,8 @@ def _run_graph(args: argparse.Namespace, params: dict, out: Path, param_file: Pa
                 recorder = start_recorder(args.record, out / "logs", env, params_file=param_file)
             status = follow_run(executor, mon, children, args, wall_limit(args, params), flag, out)
             wall = time.monotonic() - t0
-            drain(executor)
+            # and a /diagnostics report from every node (one a second: a short run may end before the first)
+            drain(executor, until=lambda: set(expected_nodes(args)) <= set(mon.health), longest=1.5)
     finally:
         if recorder is not None:
             recorder.stop()
