@@ -107,12 +107,14 @@ def test_diagnostics_from_every_node_about_once_a_second(crash_run):
         for key in ("samples", "late_samples", "sample_rate_hz") if r["name"] == "plant" else ():
             float(r["values"][key])  # values parse as numbers
     assert set(NODES) <= set(by_node), sorted(by_node)
+    killed = crash_run["killed_wall"]
     for name in NODES:
-        times = by_node[name]
+        times = [t for t in by_node[name] if t < killed]  # the controller's first life; the others, the same span
         span = times[-1] - times[0]
-        assert len(times) >= 3, (name, len(times))
+        assert len(times) >= 2, (name, len(times))
         # about 1 Hz (loosely: counts against the wall span seen, not a timing assert)
         assert 0.3 * span <= len(times) - 1 <= 3.0 * span + 2, (name, len(times), span)
+    assert any(t > killed for t in by_node["controller"])  # and the restarted controller reports too
     plant = [r for _, r in reports if r["name"] == "plant" and r["values"]["state"] == "running"]
     assert plant and all(float(r["values"]["expected_rate_hz"]) == 100.0 for r in plant[1:])
 
@@ -166,8 +168,8 @@ def test_the_restarted_controller_resumed_the_checkpointed_estimates(crash_run):
     moved = 0
     for name in ESTIMATES:
         learned, initial = ck["state"][name], float(fresh.state[STATE[name]])
-        if learned == initial:
-            continue
+        if abs(learned - initial) <= 0.05 * max(abs(learned), abs(initial)):
+            continue  # not learned enough to tell a restored estimate from a restarted one (lambda_hat: 0.5 +- 1e-3)
         moved += 1  # the first row after the restart is near what was learned, far from the start value
         print(f"{name}: initial {initial:.6g}, checkpointed {learned:.6g}, first row after the restart "
               f"{first_after[name]:.6g}")

@@ -233,7 +233,8 @@ class PlantNode(Node):
 
     def tick(self) -> None:
         """Realtime: every sample whose period has ended on the wall clock is closed, in order: it gets the
-        thrust that arrived for it, or holds the previous one and counts as late. spin_plant calls this at each
+        thrust that arrived for it, or holds the latest one received (the thruster's output: normally the previous
+        sample's, after a controller loss the actuator watchdog's zero) and counts as late. spin_plant calls this at each
         sample instant t0 + (k+1) period / rtf; due samples are computed from the start time, so a late wake-up
         never slows the pacing down (it closes several samples at once, all but the last unanswered: late)."""
         due = int((time.monotonic() - self.start_wall) * self.rtf / self.period)
@@ -242,6 +243,8 @@ class PlantNode(Node):
                 self.tau = self.latest_thrust[1]
             else:
                 self.late += 1
+                if self.latest_thrust is not None:  # the thruster's latest output: the previous sample's thrust,
+                    self.tau = self.latest_thrust[1]  # or the zero of the actuator's watchdog (stamped by its clock)
             self.step()
 
     def step(self) -> None:
