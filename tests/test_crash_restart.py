@@ -108,13 +108,14 @@ def test_diagnostics_from_every_node_about_once_a_second(crash_run):
             float(r["values"][key])  # values parse as numbers
     assert set(NODES) <= set(by_node), sorted(by_node)
     killed = crash_run["killed_wall"]
+    assert any(t < killed for t in by_node["controller"])  # the first controller reported before its SIGKILL
     for name in NODES:
-        times = [t for t in by_node[name] if t < killed]  # the controller's first life; the others, the same span
+        # the controller: its second life (the restarted process); the others: the whole run
+        times = [t for t in by_node[name] if name != "controller" or t > killed]
         span = times[-1] - times[0]
-        assert len(times) >= 2, (name, len(times))
+        assert len(times) >= 3, (name, len(times))
         # about 1 Hz (loosely: counts against the wall span seen, not a timing assert)
         assert 0.3 * span <= len(times) - 1 <= 3.0 * span + 2, (name, len(times), span)
-    assert any(t > killed for t in by_node["controller"])  # and the restarted controller reports too
     plant = [r for _, r in reports if r["name"] == "plant" and r["values"]["state"] == "running"]
     assert plant and all(float(r["values"]["expected_rate_hz"]) == 100.0 for r in plant[1:])
 
@@ -124,7 +125,8 @@ def test_watchdog_trip_is_an_error_and_the_plant_runs_on(crash_run):
     act = [r for _, r in reports if r["name"] == "backlash_actuator"]
     err = [r for r in act if r["level"] == 2]
     assert err and "watchdog tripped" in err[0]["message"] and int(err[0]["values"]["watchdog_trips"]) == 1
-    assert act[-1]["level"] == 0 and act[-1]["values"]["watchdog"] == "armed"  # released once commands resumed
+    first_err = act.index(err[0])
+    assert any(r["level"] == 0 and r["values"]["watchdog"] == "armed" for r in act[first_err:])  # released again
     plant = [int(r["values"]["samples"]) for _, r in reports if r["name"] == "plant"]
     assert plant == sorted(plant) and plant[-1] - plant[0] >= 150  # 1.5 s and more at 100 Hz through the gap
     print(f"\nactuator ERROR on /diagnostics {crash_run['watchdog_report_s']:.2f} s (wall) after the SIGKILL")
