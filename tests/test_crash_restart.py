@@ -75,6 +75,7 @@ def crash_run(tmp_path_factory):
             wait_until(lambda: any(r["name"] == "backlash_actuator" and r["level"] == dg.ERROR
                                    for t, r in reports if t > killed_wall), 30, "actuator ERROR report", spin, procs)
             facts["watchdog_report_s"] = time.monotonic() - killed_wall
+            restarted_wall = time.monotonic()
             restarted = start([str(VENV_BIN / "controller"), "--ros-args", "--params-file", str(out / "params.yaml"),
                                "-p", "hil.resume:=true"], env, tmp / "restarted.log")
             procs.append(("restarted controller", restarted))
@@ -87,6 +88,8 @@ def crash_run(tmp_path_factory):
                                    and r["values"].get("watchdog") == "armed"
                                    for t, r in reports if t > killed_wall + facts["watchdog_report_s"]),
                        30, "actuator OK again", spin, procs)
+            wait_until(lambda: any(r["name"] == "controller" and t > restarted_wall for t, r in reports), 30,
+                       "report from the restarted controller", spin, procs)
             hil.send_signal(signal.SIGINT)  # the end of the run: riser-hil writes what it received
             facts["hil_status"] = hil.wait(timeout=120)
             facts["restarted_alive"] = restarted.poll() is None
