@@ -102,7 +102,11 @@ def test_a_recorder_in_another_process_records_a_composed_run_like_a_three_proce
     assert set(composed.topics) == set(three.topics)
     resent = any("re-sending" in (tmp_path / lbl / "logs" / f).read_text()
                  for lbl, f in (("composed", "twin.log"), ("three", "plant.log")))
+    names = {label: {s.name for _, m in bag.decoded("/diagnostics") for s in m.status} for label, bag in bags.items()}
+    assert names["composed"] == names["three"] == {"plant", "backlash_actuator", "controller", "recorder"}
     for topic in composed.topics:
+        if topic == "/diagnostics":  # wall-time reports (1 Hz, counters at that instant): compared by node above
+            continue
         a, b = _content(composed, topic), _content(three, topic)
         if resent and topic != "/riser/plant/metrics":  # a re-sent sample is answered again: compare distinct ones
             a, b = [m for i, m in enumerate(a) if m not in a[:i]], [m for i, m in enumerate(b) if m not in b[:i]]
