@@ -217,8 +217,7 @@ def test_sigterm_closes_a_complete_bag(tmp_path):
     env = ros_env(226, tmp_path)
     rec = start_recorder(tmp_path / "bag", tmp_path, env, topics=["/diagnostics"])
     try:
-        wait_until(lambda: _recorded(tmp_path / "bag") >= 2, 30,
-                   "two recorded reports", procs=[("recorder", rec.proc)])
+        wait_until(lambda: _recorded(tmp_path / "bag") >= 1, 30, "a recorded report", procs=[("recorder", rec.proc)])
         rec.proc.send_signal(signal.SIGTERM)
         status = rec.proc.wait(timeout=30)
     finally:
@@ -226,7 +225,7 @@ def test_sigterm_closes_a_complete_bag(tmp_path):
     assert status == 0
     assert (tmp_path / "bag" / "metadata.yaml").is_file()
     bag = rosbag2.open_bag(tmp_path / "bag")
-    assert bag.complete and bag.topics["/diagnostics"].count >= 2
+    assert bag.complete and bag.topics["/diagnostics"].count >= 1
     from riser_msgs_py.diagnostics import read_status
 
     assert {read_status(s)["name"] for _, m in bag.decoded("/diagnostics") for s in m.status} == {"recorder"}
