@@ -31,14 +31,14 @@ FAST_TESTS = ("tests/test_laws.py", "tests/test_backlash.py", "tests/test_contro
               "tests/test_fd_validation.py", "tests/test_energy.py", "tests/test_loads.py", "tests/test_convert.py",
               "tests/test_metrics.py", "tests/test_thruster.py", "tests/test_hil_controller.py",
               "tests/test_registry.py", "tests/test_gains.py", "tests/test_faults.py",
-              "tests/test_guards.py")
+              "tests/test_guards.py", "tests/test_checkpoint.py", "tests/test_diagnostics.py")
 SLOW = "not boundscheck and not recompiles"  # the two subprocess-compiling registry tests
 
 
 @dataclass(frozen=True)
 class Mutant:
     name: str
-    area: str  # laws | actuator | stencil | loads | metrics | design | message
+    area: str  # laws | actuator | stencil | loads | metrics | design | message | faults | guard | seam | restart | diag
     file: str
     old: str
     new: str
@@ -53,6 +53,7 @@ CV = "riser_msgs_py/riser_msgs_py/convert.py"
 MT, SEAM_PY = "riser_plant/riser_plant/modbus_thruster.py", "riser_plant/riser_plant/seam.py"
 SEAM = "tests/conformance/test_seam.py::"
 F = "src/riser_core/faults.py"
+CK, DG = "src/riser_core/checkpoint.py", "riser_msgs_py/riser_msgs_py/diagnostics.py"
 MUTANTS = (
     # ---- controller laws ----
     Mutant("beta_dropped_14", "laws", L, "lam * beta * alpha  # (14)", "lam * alpha  # (14)",
@@ -175,6 +176,14 @@ MUTANTS = (
            "return bool(self.foreign) or (self.unattributed > 0 and self.source_endpoints + self.unattributed > 1)",
            "return False", "arbitration never holds: a second publisher on /riser/command is obeyed",
            ("tests/test_arbitration.py",)),
+    # ---- diagnostics and checkpoints (issue 10) ----
+    Mutant("checkpoint_not_restored", "restart", CK, "        controller.state[STATE[name]] = value\n",
+           "        pass\n", "a resumed controller starts from its initial estimates (the checkpoint is read, not loaded)"),
+    Mutant("diag_level_never_raised", "diag", DG, "        if level > self._event[0]:\n            self._event = (level, message)",
+           "        if level > STALE:\n            self._event = (level, message)",
+           "Diagnostics.raise_level never raises the level: every event is reported as OK"),
+    Mutant("late_rule_never_warns", "diag", DG, "    if frac > LATE_WARN:", "    if frac > 1.0:",
+           "late samples above 1 % in a report period are not a WARN"),
 )
 
 

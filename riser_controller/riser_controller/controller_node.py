@@ -11,24 +11,33 @@ out-of-order or duplicate stamp never reaches the law; neither does silence: onc
 for guard.stale_timeout (wall), every incomplete sample that lacks only silent sensors is answered. Those samples
 get the safe command (hold the last good command, or ramp it to zero); each episode is logged once (WARN)
 and held on /diagnostics; the first good sample after a gap resumes the law with its differences bridged.
+
+Checkpoint (hil.checkpoint = a path): the controller state (riser_core.checkpoint) is written atomically at
+every output period; with hil.resume = true a restarted controller starts from it (its estimates exactly),
+and answers only samples newer than the checkpoint. Health on /diagnostics (riser_msgs_py.diagnostics).
 """
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 from geometry_msgs.msg import PointStamped, Vector3Stamped, WrenchStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import JointState
 
+from riser_core import checkpoint
 from riser_core.controllers import Controller
+from riser_core.errors import ConfigError
 from riser_core.guards import Episode, GuardConfig, InputGuard, Verdict, bridge_gap
 from riser_core.layouts import CONTROLLER_SIGNALS
 from riser_core.simulation import steps_in
 from riser_msgs_py import contract as c
 from riser_msgs_py import convert as cv
 from riser_msgs_py import monitoring as mon
-from riser_msgs_py.diagnostics import WARN, Diagnostics
+from riser_msgs_py import diagnostics as dg
+from riser_msgs_py.diagnostics import WARN
 from riser_msgs_py.node_utils import load_params, refuse_runtime_changes, run_node, startup, warm_up
 
 
@@ -47,24 +56,56 @@ class ControllerNode(Node):
             duration = float(params["hil.duration"])
             self.last_sample_ns = cv.seconds_to_ns(duration) - self.period_ns if duration > 0 else -1
             self.guard = InputGuard(GuardConfig.from_params(params, self.period_ns))
+            self.checkpoint_path = str(params["hil.checkpoint"])
+            self.resumed: checkpoint.Checkpoint | None = None
+            if self.checkpoint_path and not Path(self.checkpoint_path).parent.is_dir():
+                raise ConfigError(f"hil.checkpoint: the folder of {self.checkpoint_path} does not exist")
+            if params["hil.resume"]:
+                if not self.checkpoint_path:
+                    raise ConfigError("hil.resume is true but hil.checkpoint (the checkpoint file) is not set")
+                self.resumed = checkpoint.restore(self.checkpoint_path, self.controller)
+            realtime = params["hil.mode"] == "realtime"
+            self.expected_hz = float(params["hil.real_time_factor"]) / (n_ctrl * dt) if realtime else 0.0
         refuse_runtime_changes(self)
-        self.diag = Diagnostics(self)
+        self.window = dg.Window()
+        self.diag = dg.Diagnostics(self, hardware_id=f"controller {self.controller.name}", extra=self.diag_values)
         self.pending: dict[int, list] = {}  # stamp -> [p(w), p'(w), p'''(w)] as they arrive
         self.reported: Episode | None = None  # the guard's episode last logged (once per episode)
         self.last_ns = -1
         self.last_command = 0.0
+        self.last_sample_wall = 0.0
+        self.prev_rate = 0.0
+        if self.resumed is not None:  # samples up to the checkpoint's are answered, not run (a re-send: its gamma)
+            self.last_ns, self.last_command = self.resumed.stamp_ns, float(self.resumed.state["gamma"])
+            self.guard.commanded(self.last_ns, self.last_command)
         self.max_abs_gamma = 0.0
         self.pub_cmd = self.create_publisher(WrenchStamped, c.COMMAND, c.QOS_CONTROL)
         self.msg_cmd = cv.wrench_msg(0.0, 0)  # reused: publish serialises it
         self.msg_cmd.header.frame_id = self.get_name()  # the command source (riser_plant.arbitration)
         self.pub_state = self.create_publisher(JointState, c.CONTROLLER_STATE, c.QOS_MONITOR)
-        self.create_subscription(PointStamped, c.SENSOR_DISPLACEMENT, lambda m: self.on_signal(m.header.stamp, 0, m.point.x), c.QOS_CONTROL)
-        self.create_subscription(Vector3Stamped, c.SENSOR_SLOPE, lambda m: self.on_signal(m.header.stamp, 1, m.vector.x), c.QOS_CONTROL)
-        self.create_subscription(Vector3Stamped, c.SENSOR_SHEAR, lambda m: self.on_signal(m.header.stamp, 2, m.vector.x), c.QOS_CONTROL)
+        # resumed: join the live stream (volatile), not the plant's 1000-sample history of the time it was down,
+        # which would reach the thruster as a burst of stale commands
+        qos = c.QOS_CONTROL if self.resumed is None else QoSProfile(
+            history=c.QOS_CONTROL.history, depth=c.QOS_CONTROL.depth, reliability=c.QOS_CONTROL.reliability,
+            durability=DurabilityPolicy.VOLATILE)
+        self.create_subscription(PointStamped, c.SENSOR_DISPLACEMENT, lambda m: self.on_signal(m.header.stamp, 0, m.point.x), qos)
+        self.create_subscription(Vector3Stamped, c.SENSOR_SLOPE, lambda m: self.on_signal(m.header.stamp, 1, m.vector.x), qos)
+        self.create_subscription(Vector3Stamped, c.SENSOR_SHEAR, lambda m: self.on_signal(m.header.stamp, 2, m.vector.x), qos)
         steady = Clock(clock_type=ClockType.STEADY_TIME)  # wall time, also in lockstep (use_sim_time)
         self.create_timer(self.guard.cfg.stale_timeout / 4, self.check_stale, clock=steady)
+        self.diag.set("controller", self.controller.name)
+        self.diag.set("checkpoint", self.checkpoint_path or "off")
+        self.checkpoints = checkpoint.BackgroundWriter(Path(self.checkpoint_path)) if self.checkpoint_path else None
+        self.checkpoint_errors_seen = 0
+        for key in ("samples", "incomplete_dropped"):
+            self.diag.count(key, 0)
         self.get_logger().info(f"controller {self.controller.name} at {self.period_ns / 1e9:g} s; "
                                f"{self.guard.cfg.describe()}")
+        if self.resumed is not None:
+            est = ", ".join(f"{n} = {self.controller.state[checkpoint.STATE[n]]:.6g}" for n in self.controller.logs
+                            if n.endswith("_hat"))
+            self.diag.set("resumed_from_s", self.resumed.stamp_ns / 1e9)
+            self.get_logger().info(f"resumed from {self.checkpoint_path} (t = {self.resumed.stamp_ns / 1e9:g} s): {est}")
 
     def on_signal(self, msg_stamp, index: int, value: float) -> None:
         ns = cv.stamp_ns(msg_stamp)
@@ -82,6 +123,8 @@ class ControllerNode(Node):
             return
         for old in [s for s in self.pending if s < ns]:  # incomplete older samples will never complete
             del self.pending[old]
+            self.diag.count("incomplete_dropped")
+            self.diag.raise_level(WARN, "incomplete sensor samples dropped")
         if verdict.gap > 1:  # good input after a gap: differences over the time actually elapsed
             bridge_gap(self.controller.kind, self.controller.gains, self.controller.state, *slot, verdict.gap)
         gamma = self.controller.update(*slot)
@@ -93,10 +136,45 @@ class ControllerNode(Node):
         self.last_ns, self.last_command = ns, gamma
         self.max_abs_gamma = max(self.max_abs_gamma, abs(gamma))
         self.pub_cmd.publish(cv.set_wrench(self.msg_cmd, gamma, ns))
+        self.diag.count("samples")
+        self.last_sample_wall = time.monotonic()
         if ns % self.out_every_ns == 0 or ns == self.last_sample_ns:
             snap = self.controller.snapshot()  # gamma and the logged state: monitoring.CONTROLLER_STATE_FIELDS
             values = [*(snap[f] for f in CONTROLLER_SIGNALS), self.max_abs_gamma]
             self.pub_state.publish(cv.joint_state(mon.CONTROLLER_STATE_FIELDS, values, ns))
+            if self.checkpoints is not None:
+                self.write_checkpoint(ns)
+
+    def write_checkpoint(self, ns: int) -> None:
+        """The state after sample `ns`: its text taken here (microseconds), the file written atomically by the
+        writer's thread (a file system can take milliseconds: never inside the control callback)."""
+        assert self.checkpoints is not None
+        self.checkpoints.submit(checkpoint.take(self.controller, ns).to_json())
+
+    def diag_values(self) -> dict:
+        """Per-report values: sample rate against the expected one (realtime), last stamp answered."""
+        self.window.advance()
+        samples = self.diag.counters.get("samples", 0)
+        rate = self.window.rate("samples", samples)
+        # only a window the samples ran all through (not the run's first or last, nor a stop of the plant)
+        steady = self.prev_rate > 0 and self.last_ns != self.last_sample_ns
+        if steady and rate > 0 and time.monotonic() - self.last_sample_wall < 0.2:
+            self.diag.raise_level(*dg.rate_level(rate, self.expected_hz))
+        self.prev_rate = rate
+        out: dict = {"sample_rate_hz": round(rate, 3), "expected_rate_hz": round(self.expected_hz, 3),
+                     "last_stamp_s": max(self.last_ns, 0) / 1e9}
+        if self.checkpoints is not None:
+            w = self.checkpoints
+            out.update(checkpoints_written=w.written, checkpoint_errors=w.errors)
+            if w.errors > self.checkpoint_errors_seen:
+                self.checkpoint_errors_seen = w.errors
+                self.diag.raise_level(dg.ERROR, f"checkpoint {self.checkpoint_path} not written: {w.last_error}")
+        return out
+
+    def destroy_node(self) -> None:
+        if getattr(self, "checkpoints", None) is not None:
+            self.checkpoints.close()  # the last state submitted reaches the file
+        super().destroy_node()
 
     def answer_unguarded(self, ns: int, verdict: Verdict) -> None:
         """Answer a sample the law does not run on (guards.InputGuard.answer), count and report it."""

@@ -35,6 +35,8 @@ from dataclasses import dataclass
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from riser_msgs_py.diagnostics import DIAGNOSTICS, DIAGNOSTICS_TYPE, QOS_DIAGNOSTICS
+
 NAMESPACE = "/riser"
 
 # ---- control loop (every sample) ----
@@ -114,4 +116,6 @@ TOPICS = {
     CONTROLLER_STATE: TopicSpec(CONTROLLER_STATE, "sensor_msgs/msg/JointState", QOS_MONITOR),
     PLANT_METRICS: TopicSpec(PLANT_METRICS, "sensor_msgs/msg/JointState", QOS_LATCHED),
     FAULTS: TopicSpec(FAULTS, "sensor_msgs/msg/JointState", QOS_MONITOR),
+    # node health, 1 Hz wall time per node (riser_msgs_py.diagnostics; the ROS convention's topic)
+    DIAGNOSTICS: TopicSpec(DIAGNOSTICS, DIAGNOSTICS_TYPE, QOS_DIAGNOSTICS),
 }

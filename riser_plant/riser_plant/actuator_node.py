@@ -26,7 +26,7 @@ from riser_plant.seam import SeamNode
 class BacklashActuatorNode(SeamNode):
     def __init__(self, node_name: str = "backlash_actuator", **kwargs) -> None:
         self.actuator: Actuator | None = None
-        super().__init__(node_name, hardware_id="simulated thruster", **kwargs)
+        super().__init__(node_name, hardware_id="simulated thruster: backlash (4) + thruster limits", **kwargs)
         duration = float(self.params["hil.duration"])
         last_k = round(duration * 1e9 / self.period_ns) - 1 if duration > 0 else -1
         self.fault_report = FaultReporter(self, self.faults, (THRUSTER,), last_k)

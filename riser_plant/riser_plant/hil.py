@@ -120,6 +120,12 @@ class Monitor:
         self.faults: dict[str, float] = {}  # /riser/faults: fault name -> samples applied (latest report)
         node.create_subscription(JointState, c.FAULTS, self.on_faults, c.QOS_MONITOR)
         self.armed = False
+        from riser_msgs_py import diagnostics as dg
+
+        self.dg = dg
+        self.health: dict[str, dict] = {}  # node name -> its latest /diagnostics status (diagnostics.read_status)
+        self.health_worst: dict[str, int] = {}  # node name -> the worst level it reported during the run
+        node.create_subscription(self.dg_type(), dg.DIAGNOSTICS, self.on_diagnostics, dg.QOS_DIAGNOSTICS)
         self.first_row_wall: float | None = None  # time.monotonic() when the first plant state arrived
         self.spawned_wall: float | None = None  # when the nodes were started
 
@@ -129,6 +135,18 @@ class Monitor:
             self.node.create_subscription(self.JointState, self.c.PLANT_STATE, self.on_plant, self.c.QOS_MONITOR)
             self.armed = True
         return self.armed
+
+    @staticmethod
+    def dg_type():
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        return DiagnosticArray
+
+    def on_diagnostics(self, msg) -> None:
+        for status in msg.status:
+            st = self.dg.read_status(status)
+            self.health[st["name"]] = st
+            self.health_worst[st["name"]] = max(self.health_worst.get(st["name"], 0), st["level"])
 
     def on_plant(self, msg) -> None:
         if self.first_row_wall is None:
@@ -173,6 +191,10 @@ def run_hil(args: argparse.Namespace) -> int:
         hil["hil.real_time_factor"] = args.rtf
     params = merge(params, hil, "riser-hil")
     params = hil_modbus.check_args(args, params)
+    if params["hil.resume"]:
+        raise RiserError("hil.resume is for restarting a controller into the running graph of a run (README "
+                         "\"Crash and restart\"), not for starting one: start riser-hil without it")
+
     if float(params["control.period"]) == 0.0:
         raise RiserError("riser-hil needs --control-period > 0 (the sensor sample period of the graph), e.g. 0.001")
     scenario = Scenario(params, args.duration)  # validates everything (stability, periods, controller) first
@@ -198,6 +220,11 @@ def run_hil(args: argparse.Namespace) -> int:
             shutil.copyfile(str(params["faults.file"]), out / "faults.yaml")
         params = merge(params, {"faults.file": str((out / "faults.yaml").resolve())}, "riser-hil")
     param_file = out / "params.yaml"
+    if not params["hil.checkpoint"]:  # a restarted controller resumes from here (README "Crash and restart")
+        default = (out / "controller.checkpoint.json").resolve()
+        params = merge(params, {"hil.checkpoint": str(default)}, "riser-hil")
+        with contextlib.suppress(FileNotFoundError):
+            default.unlink()  # a previous run's checkpoint in this folder is not this run's
     param_file.write_text(to_ros_yaml(params))
     with CpuLatencyRequest(0) if args.cpu_latency_qos else contextlib.nullcontext():
         return _run_graph(args, params, out, param_file)
@@ -253,6 +280,7 @@ def follow_run(executor, mon: Monitor, children: Children, args: argparse.Namesp
     """Spin the monitor until the plant's final metrics arrive, showing progress; returns the exit status
     (0, or 130 on Ctrl-C, EXIT_FAILED if a node died or the time limit passed)."""
     t0 = last_print = time.monotonic()
+    lost: set[str] = set()
     while not mon.done:
         executor.spin_once(timeout_sec=0.05)
         mon.arm()
@@ -261,6 +289,10 @@ def follow_run(executor, mon: Monitor, children: Children, args: argparse.Namesp
             print("riser-hil: interrupted: stopping the graph and writing what was received", file=sys.stderr)
             return 130
         dead = children.dead()
+        for name in set(dead) & RESTARTABLE - lost:  # the plant runs on, the actuator's watchdog stops the thrust
+            lost.add(name)
+            print(restart_hint(name, children.procs[name].returncode, mon.rows.last_t, out), file=sys.stderr, flush=True)
+        dead = [n for n in dead if n not in RESTARTABLE]
         if dead:
             print(f"riser-hil: error: node(s) {', '.join(dead)} exited early; see {out / 'logs'}", file=sys.stderr)
             return EXIT_FAILED
@@ -275,10 +307,27 @@ def follow_run(executor, mon: Monitor, children: Children, args: argparse.Namesp
     return 0
 
 
-def drain(executor, seconds: float = 0.3) -> None:
-    """Take in what is still in flight."""
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
+RESTARTABLE = {"controller"}  # a node whose loss the graph survives (README "Crash and restart")
+
+
+def restart_command(out: Path) -> str:
+    """How a user restarts the controller of a run in DIR, resuming its checkpoint."""
+    return (f"ros2 run riser_controller controller --ros-args --params-file {out / 'params.yaml'} "
+            "-p hil.resume:=true")
+
+
+def restart_hint(name: str, status: int | None, t: float, out: Path) -> str:
+    return (f"riser-hil: warning: {name} exited (status {status}) near t = {t:.2f} s; the actuator's watchdog "
+            f"holds zero thrust and the plant runs on. Restart it, resuming its checkpoint, with:\n  "
+            f"{restart_command(out)}\n  (without ros2: {sys.executable} -m riser_controller.controller_node "
+            f"--ros-args --params-file {out / 'params.yaml'} -p hil.resume:=true)")
+
+
+def drain(executor, seconds: float = 0.3, until=None, longest: float = 0.0) -> None:
+    """Take in what is still in flight; then, up to `longest` s in all, until `until()` holds."""
+    start = time.monotonic()
+    while time.monotonic() - start < seconds or (until is not None and not until()
+                                                 and time.monotonic() - start < longest):
         executor.spin_once(timeout_sec=0.05)
 
 
@@ -307,7 +356,8 @@ def write_results(mon: Monitor, params: dict, args: argparse.Namespace, out: Pat
                                                "scheduling": scheduling, "cpu_latency_qos": bool(args.cpu_latency_qos),
                                                "composed": bool(getattr(args, "composed", False)),
                                                "actuator": getattr(args, "actuator", "backlash"),
-                                               **startup}})
+                                               **startup},
+                                       "diagnostics": diagnostics_summary(mon, args)})
     if not args.no_figures and len(result.trace) > 1:
         run_figures(result, out, label)
     return result
@@ -319,6 +369,23 @@ def scenario_period(params: dict) -> float:
 
     dt = float(params["grid.dt"])
     return steps_in(float(params["control.period"]), dt, "control.period") * dt
+
+
+def expected_nodes(args: argparse.Namespace) -> list[str]:
+    """The nodes whose /diagnostics the health line lists (STALE if one never reported)."""
+    return [*NODES, *(["recorder"] if args.record else [])]
+
+
+def diagnostics_summary(mon: Monitor, args: argparse.Namespace) -> dict:
+    """summary.json "diagnostics": each node's last status (level as a name too), the worst level it reported
+    during the run, and the health line."""
+    dg, nodes = mon.dg, {}
+    for name in sorted(set(expected_nodes(args)) | set(mon.health)):
+        st = mon.health.get(name)
+        worst = mon.health_worst.get(name, dg.STALE)
+        nodes[name] = ({"level": "STALE", "message": "no report", "worst": "STALE"} if st is None else
+                       {**st, "level": dg.LEVEL_NAMES[st["level"]], "worst": dg.LEVEL_NAMES[worst]})
+    return {"health": dg.health_line(mon.health, expected_nodes(args), mon.health_worst), "nodes": nodes}
 
 
 def startup_figures(mon: Monitor) -> dict:
@@ -341,6 +408,7 @@ def report(result: Result, mon: Monitor, args: argparse.Namespace, out: Path, wa
           f"p99 {1e3 * lat.get('latency_p99', np.nan):.3f} ms; start-up {startup['startup_s']:.2f} s")
     for f in result.faults:
         print(f"fault injected: {f['label']}: {f['samples_applied']} samples")
+    print(mon.dg.health_line(mon.health, expected_nodes(args), mon.health_worst))
     print(f"results in {out}/ (trace.csv, summary.json, field.npz, params.yaml, logs/"
           f"{', *.png' if not args.no_figures else ''}){f'; bag in {args.record}' if args.record else ''}")
 
@@ -373,7 +441,8 @@ def _run_graph(args: argparse.Namespace, params: dict, out: Path, param_file: Pa
                 recorder = start_recorder(args.record, out / "logs", env, params_file=param_file)
             status = follow_run(executor, mon, children, args, wall_limit(args, params), flag, out)
             wall = time.monotonic() - t0
-            drain(executor)
+            # and a /diagnostics report from every node (one a second: a short run may end before the first)
+            drain(executor, until=lambda: set(expected_nodes(args)) <= set(mon.health), longest=1.5)
     finally:
         if recorder is not None:
             recorder.stop()

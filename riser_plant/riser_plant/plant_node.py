@@ -27,6 +27,7 @@ from riser_core.plant import Plant, disturbance_now, new_track
 from riser_core.simulation import steps_in
 from riser_msgs_py import contract as c
 from riser_msgs_py import convert as cv
+from riser_msgs_py import diagnostics as dg
 from riser_msgs_py import monitoring as mon
 from riser_plant.fault_report import FaultReporter
 from riser_msgs_py.node_utils import load_params, make_executor, refuse_runtime_changes, run_node, startup, warm_up
@@ -105,6 +106,12 @@ class PlantNode(Node):
         self.late = 0
         self.last_sent_wall = 0.0
         self.start_timer = self.create_timer(0.02, self.try_start)
+        self.window = dg.Window()
+        self.lat_seen = 0  # latencies already reported
+        self.diag = dg.Diagnostics(self, hardware_id=f"FD vessel-riser model, N = {self.plant.grid.N}",
+                                   extra=self.diag_values)
+        self.diag.set("mode", self.mode)
+        self.diag.count("resends", 0)
         self.get_logger().info(
             f"plant ready: N = {self.plant.grid.N}, dt = {self.plant.dt:g} s, sample period {self.period:g} s, "
             f"mode {self.mode}, duration {self.duration:g} s")
@@ -242,6 +249,9 @@ class PlantNode(Node):
         if not self.finished and time.monotonic() - self.last_sent_wall > float(self.params["hil.resend_timeout"]):
             self.get_logger().warn(f"no thrust for t = {self.t_ns / 1e9:.6f} s yet: re-sending its sensors")
             self.publish_sample()
+            self.diag.count("resends")
+            if self.k > 0:  # sample 0 waits for discovery: start-up, not a fault
+                self.diag.raise_level(dg.WARN, f"no thrust for t = {self.t_ns / 1e9:.6f} s: sensors re-sent")
 
     def seconds_to_tick(self) -> float | None:
         """Realtime: wall seconds until the current sample's period ends (the next sample instant)."""
@@ -251,7 +261,8 @@ class PlantNode(Node):
 
     def tick(self) -> None:
         """Realtime: every sample whose period has ended on the wall clock is closed, in order: it gets the
-        thrust that arrived for it, or holds the previous one and counts as late. spin_plant calls this at each
+        thrust that arrived for it, or holds the latest one received (the thruster's output: normally the previous
+        sample's, after a controller loss the actuator watchdog's zero) and counts as late. spin_plant calls this at each
         sample instant t0 + (k+1) period / rtf; due samples are computed from the start time, so a late wake-up
         never slows the pacing down (it closes several samples at once, all but the last unanswered: late)."""
         due = int((time.monotonic() - self.start_wall) * self.rtf / self.period)
@@ -260,6 +271,8 @@ class PlantNode(Node):
                 self.tau = self.latest_thrust[1]
             else:
                 self.late += 1
+                if self.latest_thrust is not None:  # the thruster's latest output: the previous sample's thrust,
+                    self.tau = self.latest_thrust[1]  # or the zero of the actuator's watchdog (stamped by its clock)
             self.step()
 
     def step(self) -> None:
@@ -278,6 +291,7 @@ class PlantNode(Node):
                 f"the closed loop diverged at t = {self.t_ns / 1e9:g} s: max |p| = {float(np.max(np.abs(self.plant.p))):g} m "
                 f"is not below output.divergence_limit = {self.limit:g} m; integration stopped, final metrics "
                 "published (done = 2)")
+            self.diag.hold("diverged", dg.ERROR, f"diverged at t = {self.t_ns / 1e9:g} s: stopped")
             self.finish(diverged=True)
             return
         if self.samples_total >= 0 and self.k >= self.samples_total:
@@ -330,6 +344,25 @@ class PlantNode(Node):
             f"run complete: t = {self.t_ns / 1e9:g} s, {self.k} samples, late {self.late}, latency p50 "
             f"{1e3 * p50:.3f} ms p99 {1e3 * p99:.3f} ms max {1e3 * self.latency.max:.3f} ms, "
             f"{self.t_ns / 1e9 / (time.monotonic() - self.start_wall):.2f}x real time")
+
+
+    def diag_values(self) -> dict:
+        """Per-report values and the late-sample level (riser_msgs_py.diagnostics.late_level, realtime)."""
+        self.window.advance()
+        samples = self.window.delta("samples", self.k)
+        late = self.window.delta("late", self.late)
+        if self.mode == "realtime" and self.pacing:
+            self.diag.raise_level(*dg.late_level(int(late), int(samples)))
+        lat = self.latency.values[self.lat_seen:self.latency.n]
+        self.lat_seen = self.latency.n
+        expected = self.rtf / self.period if self.mode == "realtime" and self.pacing and not self.finished else 0.0
+        state = ("diverged" if "diverged" in self.diag.held else "finished" if self.finished else
+                 "running" if self.started else "waiting for the graph")
+        return {"state": state, "samples": self.k, "late_samples": self.late, "late_last_period": int(late),
+                "sample_rate_hz": round(samples / self.window.span, 3) if self.window.span > 0 else 0.0,
+                "expected_rate_hz": round(expected, 3), "t_s": self.t_ns / 1e9,
+                "latency_mean_ms": round(1e3 * float(lat.mean()), 4) if lat.size else "nan",
+                "latency_max_ms": round(1e3 * float(lat.max()), 4) if lat.size else "nan"}
 
 
 def spin_plant(node: PlantNode, executor=None, drain=None) -> None:

@@ -26,7 +26,7 @@ from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
 from riser_core.errors import ConfigError
 from riser_msgs_py import contract as c
 from riser_msgs_py import convert as cv
-from riser_msgs_py.diagnostics import ERROR, WARN, Diagnostics
+from riser_msgs_py.diagnostics import ERROR, WARN, Diagnostics, Window
 from riser_msgs_py.node_utils import load_params, refuse_runtime_changes, startup
 from riser_plant.arbitration import CommandArbiter
 
@@ -43,7 +43,14 @@ class SeamNode(LifecycleNode):
                 raise ConfigError(f"hil.watchdog_timeout must be > 0, got {self.params['hil.watchdog_timeout']}")
             self.check_params()
         refuse_runtime_changes(self)
-        self.diag = Diagnostics(self, hardware_id or self.hardware_id())
+        duration, period = float(self.params["hil.duration"]), float(self.params["control.period"])
+        self.final_ns = cv.seconds_to_ns(duration) - cv.seconds_to_ns(period) if duration > 0 else None
+        self.window = Window()
+        self.lifecycle = "unconfigured"
+        self.diag = Diagnostics(self, hardware_id or self.hardware_id(), extra=self.diag_values)
+        for key in ("commands", "commands_repeated", "commands_refused", "watchdog_trips"):
+            self.diag.count(key, 0)
+        self.diag.hold("lifecycle", WARN, "inactive: the thruster is not driven")
         # only hil.command_source moves the thruster (riser_plant.arbitration): accept() asks it
         self.arbiter = CommandArbiter(self, str(self.params["hil.command_source"]), self.diag)
         self.pub = None
@@ -97,22 +104,29 @@ class SeamNode(LifecycleNode):
         self.pub = self.create_lifecycle_publisher(WrenchStamped, c.THRUST, c.QOS_CONTROL)
         self.msg = cv.wrench_msg(0.0, 0)  # reused: publish serialises it
         self.sub = self.create_subscription(WrenchStamped, c.COMMAND, self.on_command, c.QOS_CONTROL)
+        self.lifecycle = "inactive"
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: State) -> TransitionCallbackReturn:
         self.last_command_wall = time.monotonic()
         self.tripped = False
         self.watchdog = self.create_timer(min(0.05, self.timeout / 4), self.check_watchdog)
+        self.lifecycle = "active"
+        self.diag.release("lifecycle")
         return super().on_activate(state)
 
     def on_deactivate(self, state: State) -> TransitionCallbackReturn:
         self._drop_watchdog()
         self.stop()  # an inactive driver does not leave the thruster running
         self.last_tau = 0.0
+        self.lifecycle = "inactive"
+        self.diag.release("watchdog")
+        self.diag.hold("lifecycle", WARN, "inactive: the thruster is not driven")
         return super().on_deactivate(state)
 
     def on_cleanup(self, state: State) -> TransitionCallbackReturn:
         self._release()
+        self.lifecycle = "unconfigured"
         return TransitionCallbackReturn.SUCCESS
 
     def on_shutdown(self, state: State) -> TransitionCallbackReturn:
@@ -128,6 +142,8 @@ class SeamNode(LifecycleNode):
         self.stop_thrust()
         self._drop_watchdog()
         self._release()
+        self.lifecycle = "error processed: unconfigured"
+        self.diag.hold("lifecycle", WARN, "inactive: the thruster is not driven")
         return TransitionCallbackReturn.SUCCESS  # back to unconfigured: configure again once the cause is fixed
 
     def _drop_watchdog(self) -> None:
@@ -193,8 +209,24 @@ class SeamNode(LifecycleNode):
             return
         if not self.tripped:
             self.tripped = True
-            self.diag.count("watchdog_trips")
-            self.diag.hold("watchdog", WARN, f"no command for {self.timeout:g} s: zero thrust")
             self.get_logger().warn(f"watchdog: no command for {self.timeout:g} s, zero thrust")
+            if self.commands and not self.run_complete:  # a command stream that stopped: ERROR while it lasts
+                text = f"watchdog tripped: no command for {self.timeout:g} s, zero thrust"
+                self.diag.count("watchdog_trips")
+                self.diag.raise_level(ERROR, text)  # reported even if commands resume before the next report
+                self.diag.hold("watchdog", ERROR, text)
         self.stop_thrust()
         self.last_command_wall = time.monotonic()  # one zero-thrust message per timeout period
+
+    @property
+    def run_complete(self) -> bool:
+        """The last command answered the final sample of hil.duration: zero thrust after it is the normal end."""
+        return self.final_ns is not None and self.last_stamp >= self.final_ns
+
+    def diag_values(self) -> dict:
+        """Per-report values: lifecycle state, watchdog state, command rate, the thrust in force."""
+        self.window.advance()
+        watchdog = ("off" if not self.active else "armed" if not self.tripped else "waiting for commands"
+                    if not self.commands else "run complete: zero thrust" if self.run_complete else "tripped")
+        return {"lifecycle": self.lifecycle, "watchdog": watchdog,
+                "command_rate_hz": round(self.window.rate("commands", self.commands), 3), "last_tau_N": self.last_tau}

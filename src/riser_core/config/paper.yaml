@@ -160,6 +160,8 @@
       autostart: true           # actuator: configure and activate itself at start
       command_source: controller  # actuator: the only node whose /riser/command moves the thruster
       #                             (riser_plant/arbitration.py; "" = any publisher, for driver tests)
+      checkpoint: ""            # controller: write its state here (JSON, atomically) at every output period; "" = off
+      resume: false             # controller: start from the checkpoint file (refused if written by another law/gains)
     modbus:             # the Modbus TCP thruster drive (riser-thruster-emulator) and its driver node modbus_thruster
       address: 127.0.0.1:1502   # HOST:PORT of the drive (README "Writing a thruster driver": the register map)
       unit_id: 1                # Modbus unit (slave) id of the drive; the emulator answers this one (0: any)
