@@ -21,7 +21,7 @@ COMMON_ARGS = ("--mode", "lockstep", "--duration", "3", "--set", "riser.d_a=2e5"
 LOCKSTEP_EQUALITY_ARGS = COMMON_ARGS + EQUALITY_CASES["adaptive_inverse_sd-1ms"][0]
 
 
-def assert_reproduces_headless(out: Path, case: str = "adaptive_inverse_sd-1ms") -> None:
+def assert_reproduces_headless(out: Path, case: str = "adaptive_inverse_sd-1ms", figures: bool = True) -> None:
     """Every trace column, the field and every metric of the run in `out` equal `riser-sim run` of the same
     scenario (EQUALITY_CASES[case] with COMMON_ARGS), exactly; time compared as ns stamps."""
     _, files, sets = EQUALITY_CASES[case]
@@ -47,4 +47,4 @@ def assert_reproduces_headless(out: Path, case: str = "adaptive_inverse_sd-1ms")
     # the duration is a time too: riser-hil's is the last stamp (3.0), the headless one n dt (3.0000000000000004)
     assert round(summary["metrics"].pop("duration") * 1e9) == round(expected.pop("duration") * 1e9) == stamps[-1]
     assert summary["metrics"] == expected
-    assert (out / "vessel_offset.png").exists()
+    assert (out / "vessel_offset.png").exists() == figures  # figures unless --no-figures

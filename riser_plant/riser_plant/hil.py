@@ -57,6 +57,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="hold /dev/cpu_dma_latency at 0 during the run (idle CPUs poll: fast wake-ups)")
     p.add_argument("--composed", action="store_true",
                    help="run plant, actuator and controller composed in one process (riser-twin, one executor)")
+    p.add_argument("--external", action="append", default=[], choices=tuple(NODES), metavar="NODE",
+                   help="do not start NODE (plant, backlash_actuator or controller): it runs elsewhere, e.g. on "
+                        "another host, loading DIR/params.yaml; repeatable (README: across hosts)")
     add_scenario_args(p, with_controller=True, hil=True)
     return p
 
@@ -156,6 +159,8 @@ def ros_env() -> dict:
 
 
 def run_hil(args: argparse.Namespace) -> int:
+    if args.composed and args.external:
+        raise RiserError("--external and --composed exclude each other: the composed graph is one process")
     params = resolve_params(args, HIL_DEFAULT_PARAMS)  # neither --controller nor --control-period: thruster.yaml
     # the plant starts once this launcher (and the recorder, if any) subscribe to its state
     hil = {"hil.mode": args.mode, "hil.duration": float(args.duration),
@@ -183,19 +188,30 @@ def run_hil(args: argparse.Namespace) -> int:
         return _run_graph(args, params, out, param_file)
 
 
+def node_command(name: str, param_file: Path) -> list[str]:
+    """The command line of node `name` (a key of NODES) loading `param_file`."""
+    module, extra = NODES[name]
+    cmd = [sys.executable, "-m", module, "--ros-args", "--params-file", str(param_file), "-r", f"__node:={name}"]
+    for key, value in extra.items():
+        cmd += ["-p", f"{key}:={str(value).lower() if isinstance(value, bool) else value}"]
+    return cmd
+
+
 def start_nodes(args: argparse.Namespace, out: Path, param_file: Path, env: dict) -> Children:
     """The three nodes as child processes loading DIR/params.yaml; their PIDs in DIR/logs/pids.json."""
     children = Children(out / "logs")
+    external = set(getattr(args, "external", ()))
     if getattr(args, "composed", False):  # the same three nodes in one process (riser_plant/twin.py)
         from riser_plant.twin import twin_command
 
         children.start("twin", twin_command(param_file), env, fifo_preexec(args.rt_priority))
         (out / "logs" / "pids.json").write_text(json.dumps(children.pids) + "\n")
         return children
-    for name, (module, extra) in NODES.items():
-        cmd = [sys.executable, "-m", module, "--ros-args", "--params-file", str(param_file), "-r", f"__node:={name}"]
-        for key, value in extra.items():
-            cmd += ["-p", f"{key}:={str(value).lower() if isinstance(value, bool) else value}"]
+    for name in NODES:
+        cmd = node_command(name, param_file)
+        if name in external:  # started by the user on the other host: say how, then wait for it like the others
+            print(f"riser-hil: waiting for the external {name}: {' '.join(cmd)}", file=sys.stderr, flush=True)
+            continue
         children.start(name, cmd, env, fifo_preexec(args.rt_priority))
     (out / "logs" / "pids.json").write_text(json.dumps(children.pids) + "\n")
     return children
@@ -277,6 +293,7 @@ def write_results(mon: Monitor, params: dict, args: argparse.Namespace, out: Pat
     write_outputs(result, out, label, {"hil": {"mode": args.mode, "launcher_wall_s": wall, "plant": timing,
                                                "scheduling": scheduling, "cpu_latency_qos": bool(args.cpu_latency_qos),
                                                "composed": bool(getattr(args, "composed", False)),
+                                               "external": sorted(getattr(args, "external", ())),
                                                **startup}})
     if not args.no_figures and len(result.trace) > 1:
         run_figures(result, out, label)
