@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 RESULTS ?= results
 
-.PHONY: demo test lint mutants venv bench bench-hil bench-bags bench-thruster clean
+.PHONY: demo test lint mutants venv bench bench-hil bench-bags bench-thruster soak clean
 
 venv: $(STAMP)
 
@@ -67,6 +67,11 @@ bench-hil: $(STAMP)
 
 bench-bags: $(STAMP)
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(BIN)/python bench/bags.py
+
+# issue 10: 10-min realtime runs at 100 Hz and 1 kHz with the recorder: CPU, memory growth per process, bag size
+# (about 25 min; SOAK_ARGS="--minutes 2" for a short one)
+soak: $(STAMP)
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(BIN)/python bench/soak.py --out $(RESULTS)/soak $(SOAK_ARGS)
 
 clean:
 	rm -rf $(RESULTS) build install log

@@ -37,15 +37,18 @@ SLOW = "not boundscheck and not recompiles"  # the two subprocess-compiling regi
 @dataclass(frozen=True)
 class Mutant:
     name: str
-    area: str  # laws | actuator | stencil | loads | metrics | message
+    area: str  # laws | actuator | stencil | loads | metrics | message | multihost
     file: str
     old: str
     new: str
     what: str
+    tests: tuple[str, ...] = ()  # the tests that must catch it, if not the fast tests (e.g. a ROS test)
 
 
 K, L, A, P = "src/riser_core/kernels.py", "src/riser_core/laws.py", "src/riser_core/actuator.py", "src/riser_core/plant.py"
 CV = "riser_msgs_py/riser_msgs_py/convert.py"
+HIL = "riser_plant/riser_plant/hil.py"
+MULTIHOST = ("tests/test_multihost.py",)  # needs root (network namespaces); run under `ip netns exec`
 MUTANTS = (
     # ---- controller laws ----
     Mutant("beta_dropped_14", "laws", L, "lam * beta * alpha  # (14)", "lam * alpha  # (14)",
@@ -126,6 +129,14 @@ MUTANTS = (
     Mutant("stamp_microseconds", "message", CV, "return Time(sec=int(ns // NS_PER_S), nanosec=int(ns % NS_PER_S))",
            "return Time(sec=int(ns // NS_PER_S), nanosec=int(ns % NS_PER_S) // 1000)",
            "stamps written in microseconds in the nanosec field"),
+    # ---- multi-host (issue 10 item 8) ----
+    Mutant("external_node_started_anyway", "multihost", HIL, "        if name in external:  # started by the user",
+           "        if name in ():  # started by the user", "riser-hil --external plant starts its own plant as well",
+           MULTIHOST),
+    Mutant("external_params_path_relative", "multihost", HIL,
+           'cmd = [sys.executable, "-m", module, "--ros-args", "--params-file", str(param_file),',
+           'cmd = [sys.executable, "-m", module, "--ros-args", "--params-file", param_file.name,',
+           "the node command names params.yaml without its folder (fails when started from elsewhere)", MULTIHOST),
 )
 
 
@@ -143,13 +154,13 @@ def apply(root: Path, m: Mutant) -> None:
     (root / m.file).write_text(original_text(root, m).replace(m.old, m.new))
 
 
-def run_tests(root: Path) -> tuple[bool, str, float]:
-    """(tests failed, the first failing test or '', seconds) for the tree at `root`."""
+def run_tests(root: Path, only: tuple[str, ...] = ()) -> tuple[bool, str, float]:
+    """(tests failed, the first failing test or '', seconds) for the tree at `root`: the fast tests, or `only`."""
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(str(root / p) for p in ("src", "riser_msgs_py", "riser_plant",
                                                                                 "riser_controller")))
     env.pop("NUMBA_CACHE_DIR", None)
     env["RISER_PLANTED_BUGS"] = "1"  # hypothesis tests report the first failing example without shrinking it
-    tests = [t for t in FAST_TESTS if (root / t).exists()]
+    tests = [t for t in (only or FAST_TESTS) if (root / t).exists()]
     t0 = time.monotonic()
     res = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-k", SLOW, *tests],
                          cwd=root, env=env, capture_output=True, text=True, timeout=1800)
@@ -169,7 +180,7 @@ def trial(m: Mutant | None) -> tuple[Mutant | None, bool, str, float]:
                 shutil.copy2(src, root / name)
         if m is not None:
             apply(root, m)
-        failed, first, secs = run_tests(root)
+        failed, first, secs = run_tests(root, m.tests if m is not None else ())
         return m, failed, first, secs
 
 

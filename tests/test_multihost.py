@@ -1,9 +1,9 @@
 """Multi-host DDS: the plant on one "host", actuator + controller + riser-hil on another, joined by a veth.
 
 Two network namespaces on this machine stand in for two hosts (tests/netns.py: riser-<pid>-a/b, a veth pair
-addressed 192.0.2.1/24 <-> 192.0.2.2/24, removed afterwards, also on failure). Discovery: ROS_STATIC_PEERS
-(the other host's address) and SPDP multicast on the link (ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET; the veth is
-each namespace's only interface besides its own loopback). A lockstep run across the link must reproduce
+addressed 192.0.2.1/24 <-> 192.0.2.2/24, removed afterwards, also on failure). Discovery, each way alone:
+ROS_STATIC_PEERS with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (no multicast), or SPDP multicast on the link
+(SUBNET). A lockstep run across the link must reproduce
 the headless run to the last bit, and the veth's byte counters (`ip -s link`) must show that the control
 traffic really crossed it: Fast DDS's shared-memory transport could otherwise carry it between two
 processes of one machine, past the network. Skips, with the reason, where namespaces cannot be made.
@@ -11,6 +11,7 @@ processes of one machine, past the network. Skips, with the reason, where namesp
 from __future__ import annotations
 
 import json
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -25,18 +26,25 @@ CASE = "thruster.yaml-10ms"  # adaptive_inverse_hil at 10 ms with the thruster l
 SAMPLES, ROWS = 300, 61  # sensor samples (3 s / 10 ms) and output rows (3 s / 50 ms + 1) of the run
 
 
-def multihost_env(tmp: Path) -> dict:
-    """What each "host" sets: its domain, the peer list (both addresses; a participant ignores its own) and
-    SUBNET discovery; default Fast DDS transports (UDPv4 + shared memory), as a user's hosts would have."""
+# the two ways to discover the other host, each tested alone: unicast to listed peers, with no multicast at
+# all (LOCALHOST: local nodes through the loopback, the other host through ROS_STATIC_PEERS); or SPDP
+# multicast on the link (SUBNET; here the veth is each namespace's only interface besides its loopback)
+DISCOVERY = {"static-peers": {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+                              "ROS_STATIC_PEERS": ";".join(netns.ADDRESSES.values())},
+             "multicast": {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}}
+
+
+def multihost_env(tmp: Path, discovery: str) -> dict:
+    """What each "host" sets: its domain and its discovery (DISCOVERY; a participant ignores its own address
+    in the peer list, so both hosts use the same list); the default Fast DDS transports (UDPv4 and shared
+    memory), as a user's hosts would have."""
     import os
 
     env = dict(os.environ)
-    env.pop("ROS_LOCALHOST_ONLY", None)
-    env.pop("FASTDDS_BUILTIN_TRANSPORTS", None)
+    for key in ("ROS_LOCALHOST_ONLY", "FASTDDS_BUILTIN_TRANSPORTS", "ROS_STATIC_PEERS"):
+        env.pop(key, None)
     env.update(ROS_DOMAIN_ID="42",  # any domain: nothing else lives in these two namespaces
-               ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET",
-               ROS_STATIC_PEERS=";".join(netns.ADDRESSES.values()),
-               ROS_LOG_DIR=str(tmp / "roslog"))
+               ROS_LOG_DIR=str(tmp / "roslog"), **DISCOVERY[discovery])
     return env
 
 
@@ -72,18 +80,20 @@ def pair():
         assert made.exists() == [], f"namespaces left behind: {made.exists()}"
 
 
-def read_on(path: Path, needle: str, timeout: float, read) -> object:
-    """`read()` taken as soon as `needle` appears in the log at `path` (polled every 5 ms), else None."""
+def read_on(path: Path, needle: str, timeout: float, read, proc: subprocess.Popen) -> object:
+    """`read()` taken as soon as `needle` appears in the log at `path` (polled every 5 ms); None if it does not
+    within `timeout` s or `proc` (the launcher) ends first."""
     end = time.monotonic() + timeout
-    while time.monotonic() < end:
+    while time.monotonic() < end and proc.poll() is None:
         if path.is_file() and needle in path.read_text(errors="replace"):
             return read()
         time.sleep(0.005)
-    return None
+    return read() if path.is_file() and needle in path.read_text(errors="replace") else None
 
 
-def test_lockstep_run_across_two_network_namespaces_reproduces_the_headless_run(tmp_path, pair):
-    env = multihost_env(tmp_path)
+@pytest.mark.parametrize("discovery", list(DISCOVERY))
+def test_lockstep_run_across_two_network_namespaces_reproduces_the_headless_run(tmp_path, pair, discovery):
+    env = multihost_env(tmp_path, discovery)
     out, plant_log = tmp_path / "hil", tmp_path / "plant.log"
     # host b: riser-hil with actuator and controller; the plant is external (host a)
     hil = start(pair.prefix("b") + [sys.executable, "-m", "riser_plant.hil", *COMMON_ARGS, *EQUALITY_CASES[CASE][0],
@@ -99,8 +109,8 @@ def test_lockstep_run_across_two_network_namespaces_reproduces_the_headless_run(
                       env, plant_log)
         # the veth counters over the run itself (from the plant's start to its end), so that discovery, which
         # crosses the link in any case, is left out: what is counted is the control loop's traffic
-        first = read_on(plant_log, "graph connected: starting", 180, lambda: pair.counters("a"))
-        last = read_on(plant_log, "run complete", 240, lambda: pair.counters("a"))
+        first = read_on(plant_log, "graph connected: starting", 180, lambda: pair.counters("a"), hil)
+        last = read_on(plant_log, "run complete", 240, lambda: pair.counters("a"), hil)
         rc = hil.wait(timeout=300)
         log = (tmp_path / "hil.log").read_text()
         assert rc == 0, log + plant_log.read_text()
