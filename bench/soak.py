@@ -34,6 +34,7 @@ import psutil
 
 REPO = Path(__file__).resolve().parents[1]
 GROWTH_LIMIT = 1.0  # MB/min over the second half: a leak of 1 kB per sample at 1 kHz would be 60 MB/min
+OVERLOAD = 0.05  # more late samples than this fraction: the run did not reach a steady state
 LAUNCHER = "riser-hil"
 ROLES = {"riser_plant.plant_node": "plant", "riser_plant.actuator_node": "backlash_actuator",
          "riser_controller.controller_node": "controller", "riser_plant.recorder_node": "recorder"}
@@ -195,6 +196,10 @@ def report(res: dict) -> tuple[list[str], bool]:
                      "the soak recorded what exists")
     lines.append(f"verdict: {'no growth beyond the bag' if ok else 'GROWTH (or a failed run)'}: every node's RSS "
                  f"slope over the second half < {GROWTH_LIMIT:g} MB/min")
+    if samples > 0 and late > OVERLOAD * samples:
+        lines.append(f"note: {100.0 * late / samples:.0f} % of the samples were late: the graph did not keep up with "
+                     f"real time on this machine (overloaded): its queues (DDS histories, the recorder's readers) fill "
+                     f"while it falls behind, so the figures describe a backlog, not a steady state")
     return lines, ok
 
 
