@@ -1,11 +1,11 @@
 """`make soak`: long realtime runs of the graph with the recorder, watching every process for growth.
 
-    python bench/soak.py [--minutes 10] [--rates 100 1000] [--sample-period 2] [--out results/soak]
+    python bench/soak.py [--minutes 10] [--rates 100 1000] [--rtf 1] [--sample-period 2] [--out results/soak]
 
 For each sensor rate (100 Hz: T = 10 ms, 1 kHz: T = 1 ms; the HIL scenario, thruster.yaml, i.e.
 adaptive_inverse_hil with the thruster limits) it runs `riser-hil --mode realtime --record BAG` for the
-given minutes of simulated = wall time and samples, every --sample-period s with psutil, the CPU and the
-RSS of every process of the run (the launcher riser-hil, plant, backlash_actuator, controller, recorder)
+given minutes of wall time (simulated: wall x --rtf, default 1) and samples, every --sample-period s with
+psutil, the CPU and the RSS of every process of the run (the launcher riser-hil, plant, backlash_actuator, controller, recorder)
 and the bag's size on disk. It prints per process: mean and max CPU [% of one core], RSS at the start of
 the second half and at the end [MB], and the RSS slope over the second half [MB/min] (a least-squares line:
 the first half holds the start-up, the JIT caches and the DDS history filling up); then late samples and
@@ -106,15 +106,16 @@ def sample(tracks: dict[str, Track], procs: dict[str, psutil.Process], launcher:
         tracks[role].rss.append(rss)
 
 
-def soak(rate: int, minutes: float, period: float, out: Path, env: dict) -> dict:
-    """One realtime run at `rate` Hz; returns the figures of the report."""
+def soak(rate: int, minutes: float, period: float, out: Path, env: dict, rtf: float = 1.0) -> dict:
+    """One realtime run at `rate` Hz lasting `minutes` of wall time (simulated: minutes x rtf); returns the
+    figures of the report."""
     run_dir, bag = out / f"{rate}hz", out / f"{rate}hz" / "bag"
     if run_dir.exists():
         raise SystemExit(f"soak: {run_dir} exists already: choose another --out or remove it")
     run_dir.mkdir(parents=True)
-    duration = 60.0 * minutes
+    duration = 60.0 * minutes * rtf
     cmd = [sys.executable, "-m", "riser_plant.hil", "--mode", "realtime", "--params", "thruster.yaml",
-           "--control-period", RATES[rate], "--duration", f"{duration:g}", "--no-figures",
+           "--control-period", RATES[rate], "--duration", f"{duration:g}", "--rtf", f"{rtf:g}", "--no-figures",
            "--out", str(run_dir / "hil"), "--record", str(bag)]
     with open(run_dir / "riser-hil.log", "w") as log:
         proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
@@ -139,7 +140,7 @@ def soak(rate: int, minutes: float, period: float, out: Path, env: dict) -> dict
     rc = proc.returncode
     summary_file = run_dir / "hil" / "summary.json"
     summary = json.loads(summary_file.read_text()) if summary_file.is_file() else {}
-    return {"rate": rate, "rc": rc, "minutes": minutes, "tracks": tracks, "bag_t": bag_t, "bag_mb": bag_mb,
+    return {"rate": rate, "rc": rc, "minutes": minutes, "rtf": rtf, "tracks": tracks, "bag_t": bag_t, "bag_mb": bag_mb,
             "bag_final_mb": du_mb(bag), "plant": summary.get("hil", {}).get("plant", {}), "bag": bag,
             "log": run_dir / "riser-hil.log"}
 
@@ -157,7 +158,8 @@ def bag_topics(bag: Path) -> dict[str, int]:
 def report(res: dict) -> tuple[list[str], bool]:
     """The report lines of one run and whether it passes the verdict."""
     rate, tracks = res["rate"], res["tracks"]
-    lines = [f"## {rate} Hz (T = {RATES[rate]} s), {res['minutes']:g} min realtime, riser-hil exit status {res['rc']}",
+    pace = "realtime" if res["rtf"] == 1.0 else f"wall at real-time factor {res['rtf']:g}"
+    lines = [f"## {rate} Hz (T = {RATES[rate]} s), {res['minutes']:g} min {pace}, riser-hil exit status {res['rc']}",
              "", "| process | CPU mean % | CPU max % | RSS mid MB | RSS end MB | RSS slope 2nd half MB/min |",
              "| --- | --- | --- | --- | --- | --- |"]
     ok = res["rc"] == 0
@@ -179,7 +181,7 @@ def report(res: dict) -> tuple[list[str], bool]:
         lines.append(f"| {role} | {np.mean(tr.cpu[1:] or tr.cpu):.1f} | {max(tr.cpu):.1f} | {half[0]:.1f} | "
                      f"{tr.rss[-1]:.1f} | {slope:+.3f}{note} |")
     p = res["plant"]
-    samples = int(p.get("samples", round(60.0 * res["minutes"] / float(RATES[rate]))))  # closed by the plant
+    samples = int(p.get("samples", round(60.0 * res["minutes"] * res["rtf"] / float(RATES[rate]))))  # closed
     late = int(p.get("late_samples", -1))
     lines += ["", f"late samples: {late} of {samples} ({100.0 * late / samples:.2f} %); latency p50 "
                   f"{1e3 * p.get('latency_p50', float('nan')):.3f} ms, p99 {1e3 * p.get('latency_p99', float('nan')):.3f} ms, "
@@ -205,14 +207,17 @@ def report(res: dict) -> tuple[list[str], bool]:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--minutes", type=float, default=10.0, help="realtime minutes per rate (default 10)")
+    ap.add_argument("--minutes", type=float, default=10.0, help="wall minutes per rate (default 10)")
     ap.add_argument("--rates", type=int, nargs="+", default=list(RATES), choices=list(RATES), metavar="HZ",
                     help="sensor rates to soak: 100 and/or 1000 (default both)")
+    ap.add_argument("--rtf", type=float, default=1.0,
+                    help="real-time factor (default 1; < 1 paces a machine that cannot keep up, to tell a leak "
+                         "from a backlog)")
     ap.add_argument("--sample-period", type=float, default=2.0, help="seconds between psutil samples (default 2)")
     ap.add_argument("--out", type=Path, default=REPO / "results" / "soak")
     args = ap.parse_args()
-    if args.minutes <= 0 or args.sample_period <= 0:
-        ap.error("--minutes and --sample-period must be > 0")
+    if args.minutes <= 0 or args.sample_period <= 0 or args.rtf <= 0:
+        ap.error("--minutes, --rtf and --sample-period must be > 0")
     args.out.mkdir(parents=True, exist_ok=True)
     env = dict(os.environ)
     env.setdefault("ROS_DOMAIN_ID", "200")  # Fast DDS's default port mapping allows domains 0-232 only
@@ -222,7 +227,7 @@ def main() -> int:
           f"(other work on the machine changes CPU and late samples)", flush=True)
     all_ok = True
     for rate in args.rates:
-        lines, ok = report(soak(rate, args.minutes, args.sample_period, args.out, env))
+        lines, ok = report(soak(rate, args.minutes, args.sample_period, args.out, env, args.rtf))
         all_ok = all_ok and ok
         print("\n".join(lines) + "\n", flush=True)
     print(f"load average {os.getloadavg()[0]:.1f} at the end")

@@ -2,7 +2,7 @@
 
     riser-hil --mode lockstep|realtime --duration S --out DIR [--controller NAME] [--control-period S]
               [--params FILE.yaml ...] [--set key=value ...] [--rtf X] [--output-period S] [--no-figures]
-              [--record BAG] [--rt-priority N] [--cpu-latency-qos]
+              [--record BAG] [--rt-priority N] [--cpu-latency-qos] [--external NODE ...]
 
 (there is no `ros2 launch` on PyPI; `launch/hil.launch.py` starts the same graph on a full ROS 2 install).
 It resolves the parameters as `riser-sim run` does, on top of thruster.yaml (adaptive_inverse_hil at 10 ms
@@ -11,7 +11,8 @@ DIR/params.yaml (a ROS 2 parameter file every node loads), warns in one line if 
 diverge at the chosen period, starts the three nodes, waits until the graph is connected (the plant
 starts by itself once the sensors, the thrust and this launcher's monitors are matched), shows progress,
 and at the end (or on Ctrl-C) stops every child it started, by PID, and writes trace.csv, summary.json,
-field.npz and the figures from what it received on the monitoring topics.
+field.npz and the figures from what it received on the monitoring topics. `--external NODE` leaves NODE to
+be started elsewhere (another host, loading DIR/params.yaml; README: across hosts).
 """
 from __future__ import annotations
 
