@@ -200,7 +200,7 @@ def report(res: dict) -> tuple[list[str], bool]:
                  f"slope over the second half < {GROWTH_LIMIT:g} MB/min")
     if samples > 0 and late > OVERLOAD * samples:
         lines.append(f"note: {100.0 * late / samples:.0f} % of the samples were late: the graph did not keep up with "
-                     f"real time on this machine (overloaded): its queues (DDS histories, the recorder's readers) fill "
+                     f"its pace on this machine (overloaded): its queues (DDS histories, the recorder's readers) fill "
                      f"while it falls behind, so the figures describe a backlog, not a steady state")
     return lines, ok
 
