@@ -32,6 +32,7 @@ FAST_TESTS = ("tests/test_laws.py", "tests/test_backlash.py", "tests/test_contro
               "tests/test_metrics.py", "tests/test_thruster.py", "tests/test_hil_controller.py",
               "tests/test_registry.py")
 SLOW = "not boundscheck and not recompiles"  # the two subprocess-compiling registry tests
+SKIPPED = "SKIPPED"  # every test of the mutant skipped here (neither caught nor missed)
 
 
 @dataclass(frozen=True)
@@ -165,6 +166,9 @@ def run_tests(root: Path, only: tuple[str, ...] = ()) -> tuple[bool, str, float]
     res = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-k", SLOW, *tests],
                          cwd=root, env=env, capture_output=True, text=True, timeout=1800)
     failed = re.findall(r"^FAILED (\S+)", res.stdout, re.M) or re.findall(r"^ERROR (\S+)", res.stdout, re.M)
+    last = res.stdout.strip().splitlines()[-1] if res.stdout.strip() else ""
+    if res.returncode == 0 and "skipped" in last and "passed" not in last:  # e.g. the multi-host test, not root
+        return False, SKIPPED, time.monotonic() - t0
     return res.returncode != 0, (failed[0] if failed else ""), time.monotonic() - t0
 
 
@@ -207,13 +211,17 @@ def main() -> int:
         for m, failed, first, secs in pool.map(trial, chosen):
             assert m is not None
             rows.append((m, failed, first, secs))
-            print(f"{'caught' if failed else 'MISSED':7s} {m.name:32s} {secs:6.0f} s  {first}", flush=True)
-    missed = [m for m, failed, _, _ in rows if not failed]
+            status = "caught" if failed else "skipped" if first == SKIPPED else "MISSED"
+            print(f"{status:7s} {m.name:32s} {secs:6.0f} s  {first}", flush=True)
+    missed = [m for m, failed, first, _ in rows if not failed and first != SKIPPED]
     print("\n| mutant | area | planted bug | caught by | s |\n| --- | --- | --- | --- | --- |")
     for m, failed, first, secs in rows:
-        print(f"| `{m.name}` | {m.area} | {m.what} | {('`' + first.split('::')[-1] + '`') if failed else '**missed**'} "
-              f"| {secs:.0f} |")
-    print(f"\n{len(rows) - len(missed)} of {len(rows)} planted bugs caught")
+        caught_by = ('`' + first.split('::')[-1] + '`') if failed else '(its tests skipped here)' if first == SKIPPED \
+            else '**missed**'
+        print(f"| `{m.name}` | {m.area} | {m.what} | {caught_by} | {secs:.0f} |")
+    skipped = sum(first == SKIPPED for _, _, first, _ in rows)
+    print(f"\n{len(rows) - len(missed) - skipped} of {len(rows)} planted bugs caught"
+          + (f", {skipped} not tried (their tests skipped here)" if skipped else ""))
     return 1 if missed else 0
 
 
