@@ -33,12 +33,13 @@ FAST_TESTS = ("tests/test_laws.py", "tests/test_backlash.py", "tests/test_contro
               "tests/test_registry.py", "tests/test_gains.py", "tests/test_faults.py",
               "tests/test_guards.py", "tests/test_checkpoint.py", "tests/test_diagnostics.py")
 SLOW = "not boundscheck and not recompiles"  # the two subprocess-compiling registry tests
+SKIPPED = "SKIPPED"  # every test of the mutant skipped here (neither caught nor missed)
 
 
 @dataclass(frozen=True)
 class Mutant:
     name: str
-    area: str  # laws | actuator | stencil | loads | metrics | design | message | faults | guard | seam | restart | diag
+    area: str  # laws | actuator | stencil | loads | metrics | design | message | faults | guard | seam | restart | diag | multihost
     file: str
     old: str
     new: str
@@ -54,6 +55,8 @@ MT, SEAM_PY = "riser_plant/riser_plant/modbus_thruster.py", "riser_plant/riser_p
 SEAM = "tests/conformance/test_seam.py::"
 F = "src/riser_core/faults.py"
 CK, DG = "src/riser_core/checkpoint.py", "riser_msgs_py/riser_msgs_py/diagnostics.py"
+HIL = "riser_plant/riser_plant/hil.py"
+MULTIHOST = ("tests/test_multihost.py",)  # needs root (network namespaces); run under `ip netns exec`
 MUTANTS = (
     # ---- controller laws ----
     Mutant("beta_dropped_14", "laws", L, "lam * beta * alpha  # (14)", "lam * alpha  # (14)",
@@ -184,6 +187,14 @@ MUTANTS = (
            "Diagnostics.raise_level never raises the level: every event is reported as OK"),
     Mutant("late_rule_never_warns", "diag", DG, "    if frac > LATE_WARN:", "    if frac > 1.0:",
            "late samples above 1 % in a report period are not a WARN"),
+    # ---- multi-host (issue 10 item 8) ----
+    Mutant("external_node_started_anyway", "multihost", HIL, "        if name in external:  # started by the user",
+           "        if name in ():  # started by the user", "riser-hil --external plant starts its own plant as well",
+           MULTIHOST),
+    Mutant("external_params_path_relative", "multihost", HIL,
+           'cmd = [sys.executable, "-m", module, "--ros-args", "--params-file", str(param_file),',
+           'cmd = [sys.executable, "-m", module, "--ros-args", "--params-file", param_file.name,',
+           "the node command names params.yaml without its folder (fails when started from elsewhere)", MULTIHOST),
 )
 
 
@@ -215,6 +226,9 @@ def run_tests(root: Path, m: Mutant | None = None) -> tuple[bool, str, float]:
     res = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-k", SLOW, *tests],
                          cwd=root, env=env, capture_output=True, text=True, timeout=1800)
     failed = re.findall(r"^FAILED (\S+)", res.stdout, re.M) or re.findall(r"^ERROR (\S+)", res.stdout, re.M)
+    last = res.stdout.strip().splitlines()[-1] if res.stdout.strip() else ""
+    if res.returncode == 0 and "skipped" in last and "passed" not in last:  # e.g. the multi-host test, not root
+        return False, SKIPPED, time.monotonic() - t0
     return res.returncode != 0, (failed[0] if failed else ""), time.monotonic() - t0
 
 
@@ -257,13 +271,17 @@ def main() -> int:
         for m, failed, first, secs in pool.map(trial, chosen):
             assert m is not None
             rows.append((m, failed, first, secs))
-            print(f"{'caught' if failed else 'MISSED':7s} {m.name:32s} {secs:6.0f} s  {first}", flush=True)
-    missed = [m for m, failed, _, _ in rows if not failed]
+            status = "caught" if failed else "skipped" if first == SKIPPED else "MISSED"
+            print(f"{status:7s} {m.name:32s} {secs:6.0f} s  {first}", flush=True)
+    missed = [m for m, failed, first, _ in rows if not failed and first != SKIPPED]
     print("\n| mutant | area | planted bug | caught by | s |\n| --- | --- | --- | --- | --- |")
     for m, failed, first, secs in rows:
-        print(f"| `{m.name}` | {m.area} | {m.what} | {('`' + first.split('::')[-1] + '`') if failed else '**missed**'} "
-              f"| {secs:.0f} |")
-    print(f"\n{len(rows) - len(missed)} of {len(rows)} planted bugs caught")
+        caught_by = ('`' + first.split('::')[-1] + '`') if failed else '(its tests skipped here)' if first == SKIPPED \
+            else '**missed**'
+        print(f"| `{m.name}` | {m.area} | {m.what} | {caught_by} | {secs:.0f} |")
+    skipped = sum(first == SKIPPED for _, _, first, _ in rows)
+    print(f"\n{len(rows) - len(missed) - skipped} of {len(rows)} planted bugs caught"
+          + (f", {skipped} not tried (their tests skipped here)" if skipped else ""))
     return 1 if missed else 0
 
 

@@ -2,7 +2,7 @@
 
     riser-hil --mode lockstep|realtime --duration S --out DIR [--controller NAME] [--control-period S]
               [--params FILE.yaml ...] [--set key=value ...] [--rtf X] [--output-period S] [--no-figures]
-              [--record BAG] [--rt-priority N] [--cpu-latency-qos] [--faults FILE.yaml]
+              [--record BAG] [--rt-priority N] [--cpu-latency-qos] [--faults FILE.yaml] [--external NODE ...]
               [--actuator backlash|modbus [--modbus-address HOST:PORT]]
 
 (there is no `ros2 launch` on PyPI; `launch/hil.launch.py` starts the same graph on a full ROS 2 install).
@@ -12,7 +12,8 @@ DIR/params.yaml (a ROS 2 parameter file every node loads), warns in one line if 
 diverge at the chosen period, starts the three nodes, waits until the graph is connected (the plant
 starts by itself once the sensors, the thrust and this launcher's monitors are matched), shows progress,
 and at the end (or on Ctrl-C) stops every child it started, by PID, and writes trace.csv, summary.json,
-field.npz and the figures from what it received on the monitoring topics.
+field.npz and the figures from what it received on the monitoring topics. `--external NODE` leaves NODE to
+be started elsewhere (another host, loading DIR/params.yaml; README: across hosts).
 """
 from __future__ import annotations
 
@@ -59,6 +60,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="hold /dev/cpu_dma_latency at 0 during the run (idle CPUs poll: fast wake-ups)")
     p.add_argument("--composed", action="store_true",
                    help="run plant, actuator and controller composed in one process (riser-twin, one executor)")
+    p.add_argument("--external", action="append", default=[], choices=tuple(NODES), metavar="NODE",
+                   help="do not start NODE (plant, backlash_actuator or controller): it runs elsewhere, e.g. on "
+                        "another host, loading DIR/params.yaml; repeatable (README: across hosts)")
     add_scenario_args(p, with_controller=True, hil=True)
     hil_modbus.add_args(p)  # --actuator backlash|modbus, --modbus-address
     return p
@@ -183,6 +187,8 @@ def ros_env() -> dict:
 
 
 def run_hil(args: argparse.Namespace) -> int:
+    if args.composed and args.external:
+        raise RiserError("--external and --composed exclude each other: the composed graph is one process")
     params = resolve_params(args, HIL_DEFAULT_PARAMS)  # neither --controller nor --control-period: thruster.yaml
     # the plant starts once this launcher (and the recorder, if any) subscribe to its state
     hil = {"hil.mode": args.mode, "hil.duration": float(args.duration),
@@ -230,9 +236,19 @@ def run_hil(args: argparse.Namespace) -> int:
         return _run_graph(args, params, out, param_file)
 
 
+def node_command(name: str, param_file: Path, nodes: dict = NODES) -> list[str]:
+    """The command line of node `name` (a key of `nodes`, default NODES) loading `param_file`."""
+    module, extra = nodes[name]
+    cmd = [sys.executable, "-m", module, "--ros-args", "--params-file", str(param_file), "-r", f"__node:={name}"]
+    for key, value in extra.items():
+        cmd += ["-p", f"{key}:={str(value).lower() if isinstance(value, bool) else value}"]
+    return cmd
+
+
 def start_nodes(args: argparse.Namespace, out: Path, param_file: Path, env: dict) -> Children:
     """The three nodes as child processes loading DIR/params.yaml; their PIDs in DIR/logs/pids.json."""
     children = Children(out / "logs")
+    external = set(getattr(args, "external", ()))
     if getattr(args, "composed", False):  # the same three nodes in one process (riser_plant/twin.py)
         from riser_plant.twin import twin_command
 
@@ -242,10 +258,11 @@ def start_nodes(args: argparse.Namespace, out: Path, param_file: Path, env: dict
     nodes = NODES
     if getattr(args, "actuator", "backlash") == "modbus":  # the drive (emulator) first, then modbus_thruster
         nodes = hil_modbus.driver_nodes(args, NODES, children, out, param_file, env)
-    for name, (module, extra) in nodes.items():
-        cmd = [sys.executable, "-m", module, "--ros-args", "--params-file", str(param_file), "-r", f"__node:={name}"]
-        for key, value in extra.items():
-            cmd += ["-p", f"{key}:={str(value).lower() if isinstance(value, bool) else value}"]
+    for name in nodes:
+        cmd = node_command(name, param_file, nodes)
+        if name in external:  # started by the user on the other host: say how, then wait for it like the others
+            print(f"riser-hil: waiting for the external {name}: {' '.join(cmd)}", file=sys.stderr, flush=True)
+            continue
         children.start(name, cmd, env, fifo_preexec(args.rt_priority))
     (out / "logs" / "pids.json").write_text(json.dumps(children.pids) + "\n")
     return children
@@ -356,6 +373,7 @@ def write_results(mon: Monitor, params: dict, args: argparse.Namespace, out: Pat
                                                "scheduling": scheduling, "cpu_latency_qos": bool(args.cpu_latency_qos),
                                                "composed": bool(getattr(args, "composed", False)),
                                                "actuator": getattr(args, "actuator", "backlash"),
+                                               "external": sorted(getattr(args, "external", ())),
                                                **startup},
                                        "diagnostics": diagnostics_summary(mon, args)})
     if not args.no_figures and len(result.trace) > 1:
