@@ -85,6 +85,11 @@ class Plant:
         scratch.boundary()
         disturbance_now(scratch)
 
+    def disturbance(self) -> float:
+        """d(t_n) at the current step, from the same table the kernels use [N]."""
+        return float(k.dist_at(self.dtable, self.n, self.dt, self.dist.mean, self.dist.amplitudes,
+                               self.dist.omegas, self.dist.phases))
+
     def advance(self, tau: float, nsteps: int, gamma: float = 0.0) -> None:
         """Advance nsteps FD steps with thrust tau [N] held (gamma only enters the metrics)."""
         k.plant_advance(self.arrays, float(tau), float(gamma), self.n, int(nsteps), self.track)
@@ -100,7 +105,6 @@ def new_track(band: float, rms_t0: float) -> np.ndarray:
     return track
 
 
-def disturbance_now(plant: Plant) -> float:
-    """d(t_n) at the plant's current step, from the same table the kernels use [N]."""
-    return float(k.dist_at(plant.dtable, plant.n, plant.dt, plant.dist.mean, plant.dist.amplitudes,
-                           plant.dist.omegas, plant.dist.phases))
+def disturbance_now(plant) -> float:
+    """d(t_n) at the plant's current step, as its kernels record it [N] (Plant, or exact.ExactPlant)."""
+    return plant.disturbance()

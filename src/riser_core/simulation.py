@@ -15,6 +15,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from . import exact as ex
 from . import kernels as k
 from .actuator import Actuator
 from .controllers import Controller
@@ -39,13 +40,48 @@ def steps_in(period: float, dt: float, key: str) -> int:
     return int(n)
 
 
+def exact_grid(params: Params, duration: float = 0.0) -> tuple[float, int, int, int]:
+    """(dt, n_ctrl, n_out, n_total) of grid.integrator=exact, checked: the thrust is held over control periods
+    of n_ctrl > 0 FD steps and rows are recorded at control samples (output.period a multiple of the control
+    period; 0 = every control sample)."""
+    dt = float(params["grid.dt"])
+    if not dt > 0.0:
+        raise ConfigError(f"grid.dt must be > 0, got {dt}")
+    period = float(params["control.period"])
+    if not period > 0.0:
+        raise ConfigError(f"grid.integrator=exact needs control.period > 0 (the thrust is held over each period), "
+                          f"got {period:g}; set --control-period, or use grid.integrator=fd for control every step")
+    n_ctrl = steps_in(period, dt, "control.period")
+    out = float(params["output.period"])
+    n_out = n_ctrl if out == 0.0 else steps_in(out, dt, "output.period")
+    if n_out % n_ctrl:
+        raise ConfigError(f"grid.integrator=exact records at control samples: output.period = {out:g} s must be a "
+                          f"whole multiple of control.period = {n_ctrl * dt:g} s (or 0 = every control sample)")
+    return dt, n_ctrl, n_out, int(round(duration / dt))
+
+
+def make_exact(params: Params, duration: float = 0.0) -> tuple[ex.ExactPlant, int, int, int]:
+    """The exact plant of a run of `duration` seconds (0: open-ended) and its (n_ctrl, n_out, n_total)."""
+    _, n_ctrl, n_out, n_total = exact_grid(params, duration)
+    return ex.ExactPlant.from_params(params, n_ctrl, n_total), n_ctrl, n_out, n_total
+
+
+def make_plant(params: Params) -> Plant | ex.ExactPlant:
+    """The plant grid.integrator names (fd: plant.Plant, exact: exact.ExactPlant), for the sample-by-sample
+    drivers (the ROS plant node): advance it by one control period per sample."""
+    if ex.integrator_of(params) == "exact":
+        return make_exact(params)[0]
+    return Plant.from_params(params)
+
+
 @dataclass
 class Scenario:
     """Everything a run needs, built from flat parameters."""
 
     params: Params
     duration: float
-    plant: Plant = field(init=False)
+    plant: Plant | ex.ExactPlant = field(init=False)
+    integrator: str = field(init=False)  # grid.integrator: fd | exact
     controller: Controller = field(init=False)
     actuator: Actuator = field(init=False)
     n_ctrl: int = field(init=False)
@@ -55,11 +91,16 @@ class Scenario:
     def __post_init__(self) -> None:
         if not (self.duration > 0.0 and math.isfinite(self.duration)):
             raise ConfigError(f"duration must be a positive number of seconds, got {self.duration}")
-        self.plant = Plant.from_params(self.params)
+        self.integrator = ex.integrator_of(self.params)
+        if self.integrator == "exact":
+            self.plant, self.n_ctrl, self.n_out, self.n_total = make_exact(self.params, self.duration)
+        else:
+            self.plant = Plant.from_params(self.params)
+            dt = self.plant.dt
+            self.n_ctrl = steps_in(float(self.params["control.period"]), dt, "control.period")
+            self.n_out = steps_in(float(self.params["output.period"]), dt, "output.period")
+            self.n_total = int(round(self.duration / dt))
         dt = self.plant.dt
-        self.n_ctrl = steps_in(float(self.params["control.period"]), dt, "control.period")
-        self.n_out = steps_in(float(self.params["output.period"]), dt, "output.period")
-        self.n_total = int(round(self.duration / dt))
         if self.n_total < 1:
             raise ConfigError(f"duration {self.duration:g} s is shorter than one step dt = {dt:g} s")
         self.controller = Controller(self.params["control.controller"], self.params, self.n_ctrl * dt)
@@ -124,12 +165,13 @@ def run(scenario: Scenario, progress: Optional[Callable[[float, float, float], N
     hold = np.zeros(2)
     chunk = max(n_out, int(round(chunk_seconds / dt)) // n_out * n_out)
     limit = float(sc.params["output.divergence_limit"])
+    integrate = ex.simulate if sc.integrator == "exact" else k.simulate  # grid.integrator
     t0 = time.perf_counter()
     n = 0
     diverged_at: Optional[float] = None
     while n < n_total:
         n1 = min(n + chunk, n_total)
-        k.simulate(plant.arrays, ctrl.arrays, act.arrays, hold, sc.n_ctrl, n_out, n, n1, trace, fieldv, plant.track)
+        integrate(plant.arrays, ctrl.arrays, act.arrays, hold, sc.n_ctrl, n_out, n, n1, trace, fieldv, plant.track)
         n = n1
         plant.n = n
         if not np.all(np.abs(plant.p) < limit):  # also catches inf and nan

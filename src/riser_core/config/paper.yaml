@@ -18,6 +18,8 @@
     grid:
       segments: 20      # N; dx = w / N = 50 m, the paper's normalised space step 0.05
       dt: 2.0e-5        # FD time step [s]
+      integrator: fd    # fd: central differences every dt (the reference) | exact: one transition matrix step per
+      #                   control period with the thrust held (needs control.period > 0; README "Exact integrator")
     initial:
       shape: paper_sine # paper_sine: A sin(s/w) (as printed); compatible: A (1 - cos(pi s / 2w)); flat: 0
       amplitude: 12.0   # A [m]
