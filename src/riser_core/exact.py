@@ -5,26 +5,30 @@ discretises in time (the same N-node riser with the vessel node, MODEL_NOTES "Di
 
     M p'' + C p' + K p = b (tau + d(t)) + F u(t)|u(t)|          (1)-(3), unknowns p_1..p_N
 
-is a linear time-invariant system x' = A x + B tau + c + sum_j E_j q_j(t) with x = (p, v), whose forcing is a
-constant plus sinusoids: d(t) of Section IV and the Morison current load f(s,t) = shape(s) u|u| with
-u = 1 + a sin(Omega t), which for |a| <= 1 is u^2 = 1 + a^2/2 + 2a sin(Omega t) - a^2/2 cos(2 Omega t).
-Each sinusoid is an exosystem q_j = (sin w_j t, cos w_j t), q_j' = S_j q_j. One matrix exponential of the
-augmented system (Van Loan's trick; scipy.linalg.expm, once per scenario)
+is a linear time-invariant system x' = A x + B tau + c + E q(t) with x = (p, v), whose forcing is a constant
+plus sinusoids q(t) = (sin w_j t, cos w_j t): d(t) of Section IV and the Morison current load
+f(s,t) = shape(s) u|u| with u = 1 + a sin(Omega t), which for |a| <= 1 is u^2 = 1 + a^2/2 + 2a sin(Omega t)
+- a^2/2 cos(2 Omega t) (|a| > 1 is refused: u|u| is then no finite sum of sinusoids). The sinusoids are an
+exosystem q' = S q; it is entered exactly by splitting off the periodic response x_p(t) = x_c + sum_j
+Re(Z_j e^{i w_j t}), (i w_j - A) Z_j = F_j, A x_c = -c, so that the deviation e = x - x_p obeys e' = A e + B tau.
+In the real modal basis of A (x = x_p + V xi, Lambda = V^-1 A V block diagonal) one period with tau held is
 
-    expm([[A, B, c, E], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, S]] Tc) = [[Phi, Gamma, c0, Psi], [0, I]]
+    xi_{k+1} = T xi_k + gamma tau_k,   T = expm(Lambda Tc),   gamma = int_0^Tc expm(Lambda s) ds V^-1 B
 
-gives x_{k+1} = Phi x_k + Gamma tau_k + c0 + Psi q(t_k) with no approximation in time: Phi = expm(A Tc),
-Gamma = int_0^Tc expm(A s) ds B, and q(t_k) is evaluated from t_k itself (never propagated, so a run gives
-the same numbers whether it is split into chunks or driven one sample at a time).
+both from one matrix exponential of the augmented matrix [[Lambda, V^-1 B], [0, 0]] (Van Loan; scipy expm,
+once per scenario). No approximation in time: T = V^-1 expm(A Tc) V is the transition matrix Phi, gamma the
+input integral Gamma. T is tridiagonal (2x2 blocks), so a sample costs O(N): a tridiagonal product, the three
+sensor nodes (V's rows plus x_p(t_k), evaluated from t_k itself, never propagated, so a run gives the same
+numbers whether split into chunks or driven one sample at a time) and, at trace rows, the whole profile.
 
 fd.py's central-difference scheme is not exactly this ODE: it lets a thrust step act half an FD step early
-(the force of step n acts over [t_n - dt/2, t_n + dt/2)) and has O((w dt)^2) dispersion; README "Exact
-sampled-data integrator" measures the difference (<= 1e-6 m in p(w,t) over 300 s at dt = 2e-5).
+(the force of step n acts over [t_n - dt/2, t_n + dt/2)); README "Exact sampled-data integrator" derives and
+measures the difference (about 1e-5 m in p(w,t) at dt = 2e-5, halving with dt).
 
-Metrics are accumulated at the control samples (fd: at every FD step, max over s every 16 steps): the
-time-maxima and the settle time are taken over the samples t_k, the RMS and int tau^2 by the rectangle rule
-over Tc. The kernel mirrors kernels.simulate (same arguments, same trace rows and field), so the Result,
-trace.csv and the metrics have the same format for both integrators.
+Metrics are accumulated at the control samples (fd: every FD step, max over s every 16 steps): the tip's
+maximum and the settle time over the samples t_k, max over s of |p| every MAX_P_EVERY samples, the RMS and
+int tau^2 by the rectangle rule over Tc. The kernel mirrors kernels.simulate (same arguments, same trace rows
+and field), so the Result, trace.csv and the metrics have the same format for both integrators.
 """
 from __future__ import annotations
 
@@ -34,7 +38,7 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
-from scipy.linalg import expm
+from scipy.linalg import cdf2rdf, eig, expm
 
 from . import _cache  # noqa: F401  (stale-cache guard: must precede every @njit of the package)
 
@@ -121,46 +125,97 @@ def forcing(riser: Riser, grid: Grid, dist: VesselDisturbance, load: CurrentLoad
     return Forcing(system_matrix(riser, grid), b, c, E, np.array(omegas, dtype=float))
 
 
-def transition(fo: Forcing, h: float) -> np.ndarray:
-    """The combined one-period map G = [Phi | Gamma | c0 | Psi] over h seconds (2N x (2N + 2 + 2J)), from one
-    matrix exponential of the augmented system (Van Loan): exact for the held thrust and the sinusoids."""
+CHUNK_FACTOR = 10.0  # simulation.run's chunks (progress, divergence check) are this many times longer than fd's
+MAX_P_EVERY = 8  # max over s of |p| is taken every this many control samples (the tip at every sample)
+RESONANCE_TOL = 1e-9  # |i w_j - lambda| / max |lambda| below this: a forcing at a natural frequency (refused)
+COND_MAX = 1e8  # condition number of the modal basis above which the exact integrator refuses the model
+
+
+@dataclass(frozen=True)
+class Modal:
+    """The held-thrust system in real modal coordinates, with the forcing's periodic response split off.
+
+    x = x_p(t) + V xi, where x_p is the periodic (steady) response to c + E q(t) and V the real modal basis of A
+    (scipy cdf2rdf: a 2x2 block [[sigma, omega], [-omega, sigma]] per mode); then xi' = Lambda xi + W B tau is
+    block diagonal, and over a period h with tau held xi_{k+1} = T xi_k + gamma tau_k exactly, T = expm(Lambda h)
+    (tridiagonal storage) and gamma = int_0^h expm(Lambda s) ds W B, both from one expm (Van Loan)."""
+
+    V: np.ndarray  # (2N, 2N) real modal basis
+    W: np.ndarray  # its inverse
+    Lam: np.ndarray  # (2N, 2N) real block diagonal
+    WB: np.ndarray  # (2N,)
+    xp: np.ndarray  # (1 + 2J, 2N): x_p(t) = xp[0] + sum_j xp[1+2j] sin w_j t + xp[2+2j] cos w_j t
+    omegas: np.ndarray  # (J,)
+
+    def periodic(self, t: float) -> np.ndarray:
+        """x_p(t): the periodic response to the forcing at t."""
+        q = np.array([f(w * t) for w in self.omegas for f in (math.sin, math.cos)])
+        return self.xp[0] + q @ self.xp[1:]
+
+
+def modal(fo: Forcing) -> Modal:
+    """Diagonalise A (real block form) and solve for the periodic response; refuse a model where either is
+    numerically unsafe (an ill-conditioned modal basis, a forcing at a natural frequency of an undamped model)."""
+    lam, vec = eig(fo.A)
+    scale = float(np.max(np.abs(lam)))
+    Lam, V = cdf2rdf(lam, vec)
+    cond = float(np.linalg.cond(V))
+    if not cond < COND_MAX:
+        raise ConfigError(f"grid.integrator=exact: the modal basis of this model is ill-conditioned (cond {cond:.2g}, "
+                          f"e.g. a mode damped near critically); use grid.integrator=fd")
     n, J = fo.A.shape[0], fo.omegas.shape[0]
-    size = n + 2 + 2 * J
-    Z = np.zeros((size, size))
-    Z[:n, :n] = fo.A
-    Z[:n, n] = fo.B
-    Z[:n, n + 1] = fo.c
-    Z[:n, n + 2:] = fo.E
-    for j, w in enumerate(fo.omegas):  # (sin, cos)' = w (cos, -sin)
-        r = n + 2 + 2 * j
-        Z[r, r + 1] = w
-        Z[r + 1, r] = -w
-    return expm(Z * h)[:n, :]
+    xp = np.zeros((1 + 2 * J, n))
+    xp[0] = -np.linalg.solve(fo.A, fo.c)  # the static response to the constant forcing (A is invertible: K > 0)
+    for j, w in enumerate(fo.omegas):
+        gap = float(np.min(np.abs(1j * w - lam)))
+        if not gap > RESONANCE_TOL * scale:
+            raise ConfigError(f"grid.integrator=exact: a forcing frequency ({w:g} rad/s) is a natural frequency of "
+                              f"the undamped model (resonance: no periodic response); use grid.integrator=fd")
+        # e_s sin wt + e_c cos wt = Re(F e^{iwt}), F = e_c - i e_s; its response is Re(Z e^{iwt}), Z = (iw - A)^-1 F
+        Z = np.linalg.solve(1j * w * np.eye(n) - fo.A, fo.E[:, 2 * j + 1] - 1j * fo.E[:, 2 * j])
+        xp[1 + 2 * j], xp[2 + 2 * j] = -Z.imag, Z.real
+    W = np.linalg.inv(V)
+    return Modal(V, W, Lam, W @ fo.B, xp, fo.omegas)
 
 
-def _kernel_matrix(G: np.ndarray, N: int) -> np.ndarray:
-    """G laid out for the kernel: rows/columns on the kernel state (p_0..p_N, v_1..v_N), transposed so that the
-    product is a sum of axpys over contiguous rows (vectorisable without reassociating any sum)."""
-    n = 2 * N
-    L = n + 1 + G.shape[1] - n  # p_0, the 2N state columns, then tau, 1 and the exosystem
-    K = np.zeros((n + 1, L))
-    K[1:, 1:] = G  # row and column 0 (p_0 = 0, clamped) stay zero
-    return np.ascontiguousarray(K.T)
+def modal_transition(mo: Modal, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """(T as its three diagonals (3, 2N): sub, main, super; gamma (2N,)) over h seconds, from one matrix
+    exponential of the augmented modal system [[Lambda, W B], [0, 0]] (Van Loan). Its T is exactly block
+    diagonal: the Pade and squaring steps of expm keep the zero blocks zero (checked)."""
+    n = mo.Lam.shape[0]
+    Z = np.zeros((n + 1, n + 1))
+    Z[:n, :n] = mo.Lam
+    Z[:n, n] = mo.WB
+    F = expm(Z * h)
+    T, gam = F[:n, :n], F[:n, n].copy()
+    tri = np.zeros((3, n))
+    tri[0, 1:] = np.diag(T, -1)
+    tri[1] = np.diag(T)
+    tri[2, :-1] = np.diag(T, 1)
+    off = T - np.diag(tri[0, 1:], -1) - np.diag(tri[1]) - np.diag(tri[2, :-1], 1)
+    assert not np.any(off), "expm of the block-diagonal modal matrix is not tridiagonal"
+    return tri, gam
 
 
 class ExactArrays(NamedTuple):
-    """What the exact kernels read (ExactPlant.arrays)."""
+    """What the exact kernels read (ExactPlant.arrays). p holds p(t_n) on the sensor nodes N-2..N always, and
+    on every node after exact_profile (at trace rows, every MAX_P_EVERY samples, and when a driver asks)."""
 
-    x: np.ndarray  # (p_0..p_N, v_1..v_N): p_0 = 0 always
-    gt: np.ndarray  # the one-period map, transposed: (2N + 3 + 2J) x (2N + 1)
-    gt_rem: np.ndarray  # the same over the partial last period (n_rem FD steps), or a 1 x 1 dummy
-    exo: np.ndarray  # (J,) exosystem frequencies [rad/s]
+    xi: np.ndarray  # (2N + 2,): 0, the modal deviation xi_1..xi_2N, 0 (padded for the tridiagonal product)
+    p: np.ndarray  # (N + 1,) p_0..p_N [m]; p_0 = 0 (clamped)
+    q: np.ndarray  # (2J,) sin w_j t, cos w_j t at the current time
+    tri: np.ndarray  # (3, 2N) T over one control period: sub, main, super diagonal
+    gam: np.ndarray  # (2N,) gamma over one control period
+    tri_rem: np.ndarray  # the same over the partial last period (or the full period's, unused)
+    gam_rem: np.ndarray
+    vt: np.ndarray  # (2N, N + 1) V^T on the displacement rows (column 0: p_0, zero)
+    xp: np.ndarray  # (1 + 2J, N + 1) the periodic response on the nodes
+    exo: np.ndarray  # (J,) [rad/s]
     scal: np.ndarray  # X_DT, X_DX, X_D_MEAN, X_H, X_H_REM, X_N_CTRL, X_N_REM
     d_amp: np.ndarray  # d(t) sinusoids
     d_om: np.ndarray
     d_ph: np.ndarray
-    z: np.ndarray  # work: (x, tau, 1, q)
-    y: np.ndarray  # work: the new x
+    y: np.ndarray  # work (2N,)
 
 
 @njit(cache=True)
@@ -173,38 +228,86 @@ def exact_disturbance(ea, t):
 
 
 @njit(cache=True, inline="always")
-def _transition(ea, gt, t, tau):
-    """x <- G (x, tau, 1, q(t)): one exact step of the held-thrust system from t (in place)."""
-    x, z, y = ea.x, ea.z, ea.y
-    n1 = x.shape[0]
-    for i in range(n1):
-        z[i] = x[i]
-    z[n1] = tau
-    z[n1 + 1] = 1.0
+def _set_time(ea, t):
+    """q <- (sin w_j t, cos w_j t): the exosystem at t, evaluated from t itself (never propagated)."""
     for j in range(ea.exo.shape[0]):
-        z[n1 + 2 + 2 * j] = math.sin(ea.exo[j] * t)
-        z[n1 + 3 + 2 * j] = math.cos(ea.exo[j] * t)
-    for i in range(n1):
-        y[i] = 0.0
-    for c in range(z.shape[0]):
-        zc = z[c]
-        for i in range(n1):
-            y[i] += gt[c, i] * zc
-    for i in range(n1):
-        x[i] = y[i]
+        ea.q[2 * j] = math.sin(ea.exo[j] * t)
+        ea.q[2 * j + 1] = math.cos(ea.exo[j] * t)
 
 
 @njit(cache=True, inline="always")
-def _track(track, p, t, h, tau, gamma):
-    """Metrics of the interval [t, t + h) with p = p(t) and tau held (layouts.METRICS)."""
+def _rows(ea, r0, r1):
+    """p[r] = x_p(t)[r] + (V xi)[r] for the nodes r0..r1-1. Each node's sum is formed in the same order whatever
+    the range, so the sensor nodes are bit-identical whether computed alone or with the whole profile."""
+    p, xp, q, xi, vt = ea.p, ea.xp, ea.q, ea.xi, ea.vt
+    for r in range(r0, r1):
+        p[r] = xp[0, r]
+    for j in range(q.shape[0]):
+        qj = q[j]
+        for r in range(r0, r1):
+            p[r] += xp[1 + j, r] * qj
+    for i in range(vt.shape[0]):
+        xii = xi[i + 1]
+        for r in range(r0, r1):
+            p[r] += vt[i, r] * xii
+
+
+@njit(cache=True, inline="always")
+def _sensors(ea):
+    """_rows for the sensor nodes N-2, N-1, N alone, unrolled (the same sums in the same order: bit-identical)."""
+    p, xp, q, xi, vt = ea.p, ea.xp, ea.q, ea.xi, ea.vt
     N = p.shape[0] - 1
-    amax = 0.0
-    for i in range(N + 1):
-        a = abs(p[i])
-        if a > amax:
-            amax = a
-    if amax > track[M_MAX_P]:
-        track[M_MAX_P] = amax
+    a0, a1, a2 = xp[0, N - 2], xp[0, N - 1], xp[0, N]
+    for j in range(q.shape[0]):
+        qj = q[j]
+        a0 += xp[1 + j, N - 2] * qj
+        a1 += xp[1 + j, N - 1] * qj
+        a2 += xp[1 + j, N] * qj
+    for i in range(vt.shape[0]):
+        xii = xi[i + 1]
+        a0 += vt[i, N - 2] * xii
+        a1 += vt[i, N - 1] * xii
+        a2 += vt[i, N] * xii
+    p[N - 2], p[N - 1], p[N] = a0, a1, a2
+
+
+@njit(cache=True)
+def exact_profile(ea):
+    """Fill p on every node at the current time (p_0 stays 0)."""
+    _rows(ea, 1, ea.p.shape[0])
+
+
+@njit(cache=True)
+def exact_start(ea, t):
+    """Set the exosystem to time t and fill p on every node (the start of a run)."""
+    _set_time(ea, t)
+    exact_profile(ea)
+
+
+@njit(cache=True, inline="always")
+def _step(ea, tri, gam, tau):
+    """xi <- T xi + gamma tau: one exact period of the held-thrust system (T tridiagonal: 2x2 modal blocks)."""
+    xi, y = ea.xi, ea.y
+    n = y.shape[0]
+    for i in range(n):
+        y[i] = tri[0, i] * xi[i] + tri[1, i] * xi[i + 1] + tri[2, i] * xi[i + 2] + gam[i] * tau
+    for i in range(n):
+        xi[i + 1] = y[i]
+
+
+@njit(cache=True, inline="always")
+def _track(track, p, t, h, tau, gamma, with_max):
+    """Metrics of the interval [t, t + h) with p = p(t) and tau held (layouts.METRICS); max over s of |p| only
+    `with_max` (p is then current on every node)."""
+    N = p.shape[0] - 1
+    if with_max:
+        amax = 0.0
+        for i in range(N + 1):
+            a = abs(p[i])
+            if a > amax:
+                amax = a
+        if amax > track[M_MAX_P]:
+            track[M_MAX_P] = amax
     tip = abs(p[N])
     if tip > track[M_MAX_TIP]:
         track[M_MAX_TIP] = tip
@@ -222,19 +325,33 @@ def _track(track, p, t, h, tau, gamma):
 
 @njit(cache=True)
 def exact_advance(ea, tau, gamma, n0, nsteps, track):
-    """Advance the plant by `nsteps` FD steps from step n0 with tau held: one exact transition (nsteps = one
-    control period, or the partial last period). The ROS plant node calls this once per sensor sample."""
+    """Advance the plant by `nsteps` FD steps from step n0 with tau [N] held: one exact transition (nsteps =
+    one control period, or the partial last period), then the sensor nodes at the new time. The metrics of
+    the period go into `track`. The ROS plant node calls this once per sensor sample; the fused loop inlines
+    the same code (_advance)."""
+    _advance(ea, tau, gamma, n0, nsteps, track)
+
+
+@njit(cache=True, inline="always")
+def _advance(ea, tau, gamma, n0, nsteps, track):
+    """exact_advance's body (inlined into simulate: a call with this many arrays costs more than the step)."""
     dt = ea.scal[X_DT]
-    N = (ea.x.shape[0] - 1) // 2
-    if nsteps == int(ea.scal[X_N_CTRL]):
-        gt, h = ea.gt, ea.scal[X_H]
-    elif nsteps == int(ea.scal[X_N_REM]):
-        gt, h = ea.gt_rem, ea.scal[X_H_REM]
-    else:
+    n_ctrl = int(ea.scal[X_N_CTRL])
+    rem = nsteps != n_ctrl  # (no array is bound to a local here: each binding costs reference counting)
+    if rem and nsteps != int(ea.scal[X_N_REM]):
         raise ValueError("exact_advance: nsteps must be one control period (or the partial last period)")
-    t = n0 * dt
-    _track(track, ea.x[:N + 1], t, h, tau, gamma)
-    _transition(ea, gt, t, tau)
+    h = ea.scal[X_H_REM] if rem else ea.scal[X_H]
+    with_max = (n0 // n_ctrl) % MAX_P_EVERY == 0
+    N = ea.p.shape[0] - 1
+    if with_max:
+        _rows(ea, 1, N + 1)
+    _track(track, ea.p, n0 * dt, h, tau, gamma, with_max)
+    if rem:
+        _step(ea, ea.tri_rem, ea.gam_rem, tau)
+    else:
+        _step(ea, ea.tri, ea.gam, tau)
+    _set_time(ea, (n0 + nsteps) * dt)
+    _sensors(ea)
 
 
 @njit(cache=True)
@@ -244,8 +361,7 @@ def simulate(ea, ctrl, act, hold, n_ctrl, n_out, n0, n1, trace, field, track):
     dt = ea.scal[X_DT]
     dx = ea.scal[X_DX]
     Tc = n_ctrl * dt
-    N = (ea.x.shape[0] - 1) // 2
-    p = ea.x[:N + 1]
+    p = ea.p
     n = n0
     while n < n1:
         y0, y1, y3 = boundary_signals(p, dx)
@@ -253,10 +369,11 @@ def simulate(ea, ctrl, act, hold, n_ctrl, n_out, n0, n1, trace, field, track):
         hold[0] = actuator_update(act.params, act.state, gamma, Tc)
         hold[1] = gamma
         if n % n_out == 0:
+            _rows(ea, 1, p.shape[0])
             record_row(trace[n // n_out], n * dt, p, dx, hold[0], exact_disturbance(ea, n * dt), ctrl.state)
             field[n // n_out, :] = p
         nsteps = min(n_ctrl, n1 - n)
-        exact_advance(ea, hold[0], hold[1], n, nsteps, track)
+        _advance(ea, hold[0], hold[1], n, nsteps, track)
         n += nsteps
 
 
@@ -273,18 +390,25 @@ class ExactPlant:
         self.n_ctrl = n_ctrl
         self.n_rem = n_total % n_ctrl if n_total > 0 else 0
         self.forcing = forcing(riser, grid, dist, load)
+        self.modal = mo = modal(self.forcing)
         N = grid.N
-        gt = _kernel_matrix(transition(self.forcing, n_ctrl * dt), N)
-        gt_rem = _kernel_matrix(transition(self.forcing, self.n_rem * dt), N) if self.n_rem else np.zeros((1, 1))
-        x = np.zeros(2 * N + 1)
-        x[:N + 1] = p0
-        x[0] = 0.0
+        tri, gam = modal_transition(mo, n_ctrl * dt)
+        tri_rem, gam_rem = modal_transition(mo, self.n_rem * dt) if self.n_rem else (tri, gam)
+        vt = np.zeros((2 * N, N + 1))
+        vt[:, 1:] = mo.V[:N].T
+        xp = np.zeros((mo.xp.shape[0], N + 1))
+        xp[:, 1:] = mo.xp[:, :N]
+        x0 = np.concatenate((p0[1:], np.zeros(N)))  # at rest in the initial shape
+        xi = np.zeros(2 * N + 2)
+        xi[1:-1] = mo.W @ (x0 - mo.periodic(0.0))
         scal = np.zeros(7)
         scal[X_DT], scal[X_DX], scal[X_D_MEAN] = dt, grid.dx, dist.mean
         scal[X_H], scal[X_H_REM] = n_ctrl * dt, self.n_rem * dt
         scal[X_N_CTRL], scal[X_N_REM] = n_ctrl, self.n_rem if self.n_rem else -1
-        self._arrays = ExactArrays(x, gt, gt_rem, self.forcing.omegas, scal, dist.amplitudes, dist.omegas,
-                                   dist.phases, np.zeros(gt.shape[0]), np.zeros(2 * N + 1))
+        self._arrays = ExactArrays(xi, np.zeros(N + 1), np.zeros(2 * mo.omegas.shape[0]), tri, gam, tri_rem,
+                                   gam_rem, np.ascontiguousarray(vt), np.ascontiguousarray(xp), mo.omegas, scal,
+                                   dist.amplitudes, dist.omegas, dist.phases, np.zeros(2 * N))
+        exact_start(self._arrays, 0.0)
         self.n = 0
         self.track = new_track(band=np.inf, rms_t0=np.inf)
 
@@ -306,21 +430,23 @@ class ExactPlant:
 
     @property
     def p(self) -> np.ndarray:
-        """Current profile p(s_i, t_n) [m] (a view)."""
-        return self._arrays.x[:self.grid.N + 1]
+        """Current profile p(s_i, t_n) [m]: the kernel's buffer, filled on every node now."""
+        exact_profile(self._arrays)
+        return self._arrays.p
 
     @property
-    def v(self) -> np.ndarray:
-        """Current velocities of nodes 1..N [m/s] (a view)."""
-        return self._arrays.x[self.grid.N + 1:]
+    def state(self) -> np.ndarray:
+        """x(t_n) = (p_1..p_N, v_1..v_N) [m, m/s], from the modal state."""
+        return self.modal.periodic(self.t) + self.modal.V @ self._arrays.xi[1:-1]
 
     def boundary(self) -> tuple[float, float, float]:
-        y0, y1, y3 = boundary_signals(self.p, self.grid.dx)
+        """The sensors now: p(w), p'(w), p'''(w) from the kernel's sensor nodes (always current)."""
+        y0, y1, y3 = boundary_signals(self._arrays.p, self.grid.dx)
         return float(y0), float(y1), float(y3)
 
     def disturbance(self) -> float:
         """d(t_n) [N], as the exact kernel records it."""
-        return float(exact_disturbance(self._arrays, self.n * self.dt))
+        return float(exact_disturbance(self._arrays, self.t))
 
     def advance(self, tau: float, nsteps: int, gamma: float = 0.0) -> None:
         """Advance one control period (nsteps = its FD steps) with thrust tau [N] held: one transition."""
@@ -330,7 +456,7 @@ class ExactPlant:
     def warm_up(self) -> None:
         """Load the compiled kernels now, on scratch copies of the state."""
         ea = self._arrays
-        scratch = ea._replace(x=ea.x.copy(), z=ea.z.copy(), y=ea.y.copy())
+        scratch = ea._replace(xi=ea.xi.copy(), p=ea.p.copy(), q=ea.q.copy(), y=ea.y.copy())
         exact_advance(scratch, 0.0, 0.0, 0, self.n_ctrl, new_track(np.inf, np.inf))
+        exact_profile(scratch)
         exact_disturbance(scratch, 0.0)
-        self.boundary()
