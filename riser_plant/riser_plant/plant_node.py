@@ -21,8 +21,8 @@ from geometry_msgs.msg import PointStamped, Vector3Stamped
 
 from riser_core.errors import RiserError
 from riser_core.layouts import PLANT_SIGNALS, TIMING
-from riser_core.plant import Plant, disturbance_now, new_track
-from riser_core.simulation import steps_in
+from riser_core.plant import disturbance_now, new_track
+from riser_core.simulation import make_plant, steps_in
 from riser_msgs_py import contract as c
 from riser_msgs_py import convert as cv
 from riser_msgs_py import monitoring as mon
@@ -106,7 +106,7 @@ class PlantNode(Node):
     # ---- set-up ----
     def _setup_model(self) -> None:
         p = self.params
-        self.plant = Plant.from_params(p)
+        self.plant = make_plant(p)  # grid.integrator: fd (Plant) or exact (one transition per sample)
         dt = self.plant.dt
         self.n_sub = steps_in(float(p["control.period"]), dt, "control.period")
         self.period = self.n_sub * dt

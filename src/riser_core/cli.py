@@ -1,6 +1,7 @@
 """`riser-sim`: headless runs and controller comparisons of the vessel-riser digital twin.
 
     riser-sim run --controller NAME --duration S --out DIR [--control-period S] [--segments N] [--dt S]
+                  [--integrator fd|exact]
                   [--params FILE.yaml ...] [--set key=value ...] [--output-period S] [--no-figures]
     riser-sim compare --duration S --out DIR [--params ...] [--set ...] [--no-figures]
     riser-sim params [--params ...] [--set ...]        print the resolved parameters as a ROS parameter file
@@ -19,6 +20,7 @@ from collections.abc import Sequence
 
 from . import registry
 from .errors import RiserError
+from .exact import INTEGRATORS
 from .params import Params, load_params, merge, to_ros_yaml
 from .simulation import Result, Scenario, progress_printer, run
 
@@ -56,6 +58,8 @@ def add_scenario_args(p: argparse.ArgumentParser, with_controller: bool, hil: bo
     p.add_argument("--duration", type=float, required=True, help="simulated time [s]")
     p.add_argument("--segments", type=int, help="number of FD segments N")
     p.add_argument("--dt", type=float, help="FD time step [s]")
+    p.add_argument("--integrator", choices=INTEGRATORS, help="grid.integrator: fd (central differences every dt, "
+                   "the default and the reference) or exact (one transition per control period; needs a period > 0)")
     p.add_argument("--params", action="append", default=[], metavar="FILE.yaml", help="parameter file(s)")
     p.add_argument("--set", action="append", default=[], metavar="key=value", help="override one parameter")
     p.add_argument("--output-period", type=float, help="trace/field sample period [s]")
@@ -83,7 +87,8 @@ def resolve_params(args: argparse.Namespace, default_files: Sequence[str] = ()) 
         files = [*default_files, *files]
     flags = {}
     for attr, key in (("controller", "control.controller"), ("control_period", "control.period"),
-                      ("segments", "grid.segments"), ("dt", "grid.dt"), ("output_period", "output.period")):
+                      ("segments", "grid.segments"), ("dt", "grid.dt"), ("output_period", "output.period"),
+                      ("integrator", "grid.integrator")):
         value = getattr(args, attr, None)
         if value is not None:
             flags[key] = value
