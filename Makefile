@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 RESULTS ?= results
 
-.PHONY: demo test lint mutants venv bench bench-hil bench-bags bench-thruster clean
+.PHONY: demo test lint mutants venv bench bench-hil bench-bags bench-thruster bench-exact clean
 
 venv: $(STAMP)
 
@@ -62,6 +62,10 @@ mutants: $(STAMP)
 # issue 8: stability boundary, goal table and every controller under the thruster limits (1-3 min)
 bench-thruster: $(STAMP)
 	nice -n 10 $(BIN)/python bench/thruster.py --out $(RESULTS)/thruster
+
+# issue 9: the exact sampled-data integrator against fd: real-time factors, agreement, cost against N (2-4 min)
+bench-exact: $(STAMP)
+	nice -n 10 $(BIN)/python bench/exact.py
 
 bench-hil: $(STAMP)
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(BIN)/python bench/hil.py

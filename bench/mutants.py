@@ -30,14 +30,14 @@ COPY = ("src", "riser_msgs_py", "riser_plant", "riser_controller", "tests", "bag
 FAST_TESTS = ("tests/test_laws.py", "tests/test_backlash.py", "tests/test_controllers.py", "tests/test_drivers.py",
               "tests/test_fd_validation.py", "tests/test_energy.py", "tests/test_loads.py", "tests/test_convert.py",
               "tests/test_metrics.py", "tests/test_thruster.py", "tests/test_hil_controller.py",
-              "tests/test_registry.py")
+              "tests/test_registry.py", "tests/test_exact.py")
 SLOW = "not boundscheck and not recompiles"  # the two subprocess-compiling registry tests
 
 
 @dataclass(frozen=True)
 class Mutant:
     name: str
-    area: str  # laws | actuator | stencil | loads | metrics | message
+    area: str  # laws | actuator | stencil | loads | metrics | exact | message
     file: str
     old: str
     new: str
@@ -46,6 +46,7 @@ class Mutant:
 
 K, L, A, P = "src/riser_core/kernels.py", "src/riser_core/laws.py", "src/riser_core/actuator.py", "src/riser_core/plant.py"
 CV = "riser_msgs_py/riser_msgs_py/convert.py"
+EX = "src/riser_core/exact.py"
 MUTANTS = (
     # ---- controller laws ----
     Mutant("beta_dropped_14", "laws", L, "lam * beta * alpha  # (14)", "lam * alpha  # (14)",
@@ -120,6 +121,15 @@ MUTANTS = (
     Mutant("rms_abs", "metrics", K, "rms_sum += p[N] * p[N] * dt", "rms_sum += abs(p[N]) * dt",
            "RMS accumulates abs(p) instead of p^2"),
     Mutant("band_twice", "metrics", K, "if tip > band:", "if tip > 2.0 * band:", "settle time uses twice the band"),
+    # ---- the exact sampled-data integrator (grid.integrator=exact) ----
+    Mutant("exact_gamma_first_term", "exact", EX, "T, gam = F[:n, :n], F[:n, n].copy()",
+           "T, gam = F[:n, :n], h * mo.WB", "Gamma = Tc B, the first term of its series, instead of int expm(A s) ds B"),
+    Mutant("exact_periodic_phase", "exact", EX, "xp[1 + 2 * j], xp[2 + 2 * j] = -Z.imag, Z.real",
+           "xp[1 + 2 * j], xp[2 + 2 * j] = Z.imag, Z.real", "exosystem: the periodic response to d(t) with the wrong phase"),
+    Mutant("exact_exosystem_late", "exact", EX, "_set_time(ea, (n0 + nsteps) * dt)", "_set_time(ea, n0 * dt)",
+           "exosystem evaluated one control period late (the sensors see x_p of the previous sample)"),
+    Mutant("exact_current_mean", "exact", EX, "c = c + (1.0 + 0.5 * a * a) * F", "c = c + (1.0 + a * a) * F",
+           "current u^2 expanded with mean 1 + a^2 instead of 1 + a^2/2"),
     # ---- messages ----
     Mutant("shear_force_unit", "message", CV, "msg.vector.y = float(EI * shear3)", "msg.vector.y = float(shear3)",
            "/riser/sensors/shear vector.y in 1/m^2 instead of N (EI p''')"),

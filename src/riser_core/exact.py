@@ -159,7 +159,8 @@ def modal(fo: Forcing) -> Modal:
     lam, vec = eig(fo.A)
     scale = float(np.max(np.abs(lam)))
     Lam, V = cdf2rdf(lam, vec)
-    cond = float(np.linalg.cond(V))
+    W = np.linalg.inv(V)
+    cond = float(np.linalg.norm(V, 1) * np.linalg.norm(W, 1))  # the 1-norm condition number (no SVD needed)
     if not cond < COND_MAX:
         raise ConfigError(f"grid.integrator=exact: the modal basis of this model is ill-conditioned (cond {cond:.2g}, "
                           f"e.g. a mode damped near critically); use grid.integrator=fd")
@@ -174,7 +175,6 @@ def modal(fo: Forcing) -> Modal:
         # e_s sin wt + e_c cos wt = Re(F e^{iwt}), F = e_c - i e_s; its response is Re(Z e^{iwt}), Z = (iw - A)^-1 F
         Z = np.linalg.solve(1j * w * np.eye(n) - fo.A, fo.E[:, 2 * j + 1] - 1j * fo.E[:, 2 * j])
         xp[1 + 2 * j], xp[2 + 2 * j] = -Z.imag, Z.real
-    W = np.linalg.inv(V)
     return Modal(V, W, Lam, W @ fo.B, xp, fo.omegas)
 
 
