@@ -231,6 +231,8 @@ def test_sample_by_sample_driver_reproduces_the_fused_loop_bit_for_bit():
     assert ctrl.snapshot() == fused.metrics.final_estimates
     assert np.array_equal(plant.track, sc.plant.track)  # every metric accumulator, bit for bit
     assert plant.track[METRICS["max_abs_p"]] == fused.metrics.max_abs_p > 10.0
+    N = plant.grid.N
+    assert np.max(np.abs(plant.state[:N] - plant.p[1:])) < 1e-12  # the full state (p, v) from the modal state
 
 
 @pytest.mark.parametrize("sets,needle", [
