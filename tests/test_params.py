@@ -23,7 +23,7 @@ def test_defaults_file_is_a_ros_parameter_file_with_typed_values():
     doc = yaml.safe_load(defaults_path().read_text())
     assert list(doc) == ["/**"] and "ros__parameters" in doc["/**"]
     for key, value in default_params().items():  # every float is a float, not a string (rcl and PyYAML agree)
-        assert not isinstance(value, str) or key.endswith(("controller", "shape", "model", "mode")), key
+        assert not isinstance(value, str) or key.endswith(("controller", "shape", "model", "mode", "integrator")), key
 
 
 def test_overrides_keep_types_and_reject_unknown_keys():
