@@ -125,7 +125,6 @@ def forcing(riser: Riser, grid: Grid, dist: VesselDisturbance, load: CurrentLoad
     return Forcing(system_matrix(riser, grid), b, c, E, np.array(omegas, dtype=float))
 
 
-CHUNK_FACTOR = 10.0  # simulation.run's chunks (progress, divergence check) are this many times longer than fd's
 MAX_P_EVERY = 8  # max over s of |p| is taken every this many control samples (the tip at every sample)
 RESONANCE_TOL = 1e-9  # |i w_j - lambda| / max |lambda| below this: a forcing at a natural frequency (refused)
 COND_MAX = 1e8  # condition number of the modal basis above which the exact integrator refuses the model

@@ -163,8 +163,6 @@ def run(scenario: Scenario, progress: Optional[Callable[[float, float, float], N
     trace = np.full((rows, len(TRACE)), np.nan)
     fieldv = np.full((rows, plant.grid.N + 1), np.nan)
     hold = np.zeros(2)
-    if sc.integrator == "exact":  # ~50x faster per simulated second: longer chunks, fewer calls into the kernel
-        chunk_seconds *= ex.CHUNK_FACTOR
     chunk = max(n_out, int(round(chunk_seconds / dt)) // n_out * n_out)
     limit = float(sc.params["output.divergence_limit"])
     integrate = ex.simulate if sc.integrator == "exact" else k.simulate  # grid.integrator
