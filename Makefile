@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 RESULTS ?= results
 
-.PHONY: demo test lint mutants venv bench bench-hil bench-bags bench-thruster bench-modbus soak clean
+.PHONY: demo test lint mutants venv bench bench-hil bench-bags bench-thruster bench-modbus bench-exact soak clean
 
 venv: $(STAMP)
 
@@ -42,7 +42,7 @@ LINT_PATHS := src riser_plant riser_controller riser_msgs_py tests bench
 MYPY_MODULES := src/riser_core/names.py src/riser_core/registry.py src/riser_core/layouts.py src/riser_core/params.py \
 	src/riser_core/controllers.py src/riser_core/actuator.py src/riser_core/simulation.py src/riser_core/metrics.py \
 	src/riser_core/outputs.py src/riser_core/_cache.py src/riser_core/loads.py src/riser_core/errors.py src/riser_core/faults.py src/riser_core/guards.py \
-	src/riser_core/design.py \
+	src/riser_core/design.py src/riser_core/exact.py \
 	riser_plant/riser_plant/assemble.py src/riser_core/checkpoint.py riser_plant/riser_plant/modbus_map.py riser_plant/riser_plant/modbus_link.py \
 	riser_plant/riser_plant/modbus_emulator.py riser_plant/riser_plant/hil_modbus.py
 
@@ -63,6 +63,10 @@ mutants: $(STAMP)
 # issue 8: stability boundary, goal table and every controller under the thruster limits (1-3 min)
 bench-thruster: $(STAMP)
 	nice -n 10 $(BIN)/python bench/thruster.py --out $(RESULTS)/thruster
+
+# issue 9: the exact sampled-data integrator against fd: real-time factors, agreement, cost against N (2-4 min)
+bench-exact: $(STAMP)
+	nice -n 10 $(BIN)/python bench/exact.py
 
 bench-hil: $(STAMP)
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(BIN)/python bench/hil.py

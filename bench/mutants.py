@@ -31,7 +31,8 @@ FAST_TESTS = ("tests/test_laws.py", "tests/test_backlash.py", "tests/test_contro
               "tests/test_fd_validation.py", "tests/test_energy.py", "tests/test_loads.py", "tests/test_convert.py",
               "tests/test_metrics.py", "tests/test_thruster.py", "tests/test_hil_controller.py",
               "tests/test_registry.py", "tests/test_gains.py", "tests/test_faults.py",
-              "tests/test_guards.py", "tests/test_checkpoint.py", "tests/test_diagnostics.py")
+              "tests/test_guards.py", "tests/test_checkpoint.py", "tests/test_diagnostics.py",
+              "tests/test_exact.py")
 SLOW = "not boundscheck and not recompiles"  # the two subprocess-compiling registry tests
 SKIPPED = "SKIPPED"  # every test of the mutant skipped here (neither caught nor missed)
 
@@ -39,7 +40,7 @@ SKIPPED = "SKIPPED"  # every test of the mutant skipped here (neither caught nor
 @dataclass(frozen=True)
 class Mutant:
     name: str
-    area: str  # laws | actuator | stencil | loads | metrics | design | message | faults | guard | seam | restart | diag | multihost
+    area: str  # laws | actuator | stencil | loads | metrics | design | message | faults | guard | seam | restart | diag | multihost | exact
     file: str
     old: str
     new: str
@@ -57,6 +58,7 @@ F = "src/riser_core/faults.py"
 CK, DG = "src/riser_core/checkpoint.py", "riser_msgs_py/riser_msgs_py/diagnostics.py"
 HIL = "riser_plant/riser_plant/hil.py"
 MULTIHOST = ("tests/test_multihost.py",)  # needs root (network namespaces); run under `ip netns exec`
+EX = "src/riser_core/exact.py"
 MUTANTS = (
     # ---- controller laws ----
     Mutant("beta_dropped_14", "laws", L, "lam * beta * alpha  # (14)", "lam * alpha  # (14)",
@@ -147,6 +149,15 @@ MUTANTS = (
            "noise drawn by the count of draws instead of the sample index (not reproducible from the sample)"),
     Mutant("fault_loss_fraction", "faults", F, "tau = tau * (1.0 - tab[i, F_PARAM])", "tau = tau * tab[i, F_PARAM]",
            "thruster loss delivers the lost fraction instead of what remains"),
+    # ---- the exact sampled-data integrator (grid.integrator=exact) ----
+    Mutant("exact_gamma_first_term", "exact", EX, "T, gam = F[:n, :n], F[:n, n].copy()",
+           "T, gam = F[:n, :n], h * mo.WB", "Gamma = Tc B, the first term of its series, instead of int expm(A s) ds B"),
+    Mutant("exact_periodic_phase", "exact", EX, "xp[1 + 2 * j], xp[2 + 2 * j] = -Z.imag, Z.real",
+           "xp[1 + 2 * j], xp[2 + 2 * j] = Z.imag, Z.real", "exosystem: the periodic response to d(t) with the wrong phase"),
+    Mutant("exact_exosystem_late", "exact", EX, "_set_time(ea, (n0 + nsteps) * dt)", "_set_time(ea, n0 * dt)",
+           "exosystem evaluated one control period late (the sensors see x_p of the previous sample)"),
+    Mutant("exact_current_mean", "exact", EX, "c = c + (1.0 + 0.5 * a * a) * F", "c = c + (1.0 + a * a) * F",
+           "current u^2 expanded with mean 1 + a^2 instead of 1 + a^2/2"),
     # ---- messages ----
     Mutant("shear_force_unit", "message", CV, "msg.vector.y = float(EI * shear3)", "msg.vector.y = float(shear3)",
            "/riser/sensors/shear vector.y in 1/m^2 instead of N (EI p''')"),
