@@ -5,6 +5,8 @@
     riser-sim compare --duration S --out DIR [--params ...] [--set ...] [--no-figures]
     riser-sim params [--params ...] [--set ...]        print the resolved parameters as a ROS parameter file
     riser-sim controllers                              print the table of controllers (from the registry)
+    riser-sim sweep SPEC.yaml --out DIR [--workers N | --scheduler tcp://HOST:PORT] [--force] [--no-figure]
+    riser-sim sweep --print-example                    a robustness sweep on every core or a Dask cluster (sweep.py)
 
 Errors are one line on stderr and exit status 2 (bad input) or 3 (the closed loop diverged; what was
 computed up to then is still written).
@@ -69,6 +71,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_scenario_args(sub.add_parser("run", help="run one controller"), with_controller=True)
     add_scenario_args(sub.add_parser("compare", help="run every controller on the same scenario"), with_controller=False)
     sub.add_parser("controllers", help="print the table of controllers (markdown, from the registry)")
+    from .sweep_cli import add_sweep_parser
+
+    add_sweep_parser(sub)
     pp = sub.add_parser("params", help="print the resolved parameters (ROS 2 parameter-file format)")
     pp.add_argument("--params", action="append", default=[], metavar="FILE.yaml")
     pp.add_argument("--set", action="append", default=[], metavar="key=value")
@@ -188,6 +193,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         if args.command == "run":
             return cmd_run(args)
+        if args.command == "sweep":
+            from .sweep_cli import cmd_sweep
+
+            return cmd_sweep(args)
         return cmd_compare(args)
     except RiserError as exc:
         print(f"riser-sim: error: {exc}", file=sys.stderr)
