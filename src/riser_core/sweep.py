@@ -77,7 +77,7 @@ def run_case(task: Mapping[str, Any]) -> dict[str, Any]:
             sc.controller = Controller(str(cp["control.controller"]), cp, sc.control_period)
         result = run(sc)
         m = result.metrics.as_dict()
-        row["metrics"] = {k: m[k] for k in SCALAR_METRICS}
+        row["metrics"] = _json_safe({k: m[k] for k in SCALAR_METRICS})  # nan (never settled) -> None
         row["diverged_at"] = result.diverged_at
         row["status"] = "diverged" if result.diverged_at is not None else "ok"
         if result.diverged_at is not None:

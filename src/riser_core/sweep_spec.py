@@ -138,6 +138,16 @@ def _fail(source: str, message: str) -> ConfigError:
     return ConfigError(f"sweep spec {source}: {message}")
 
 
+def _merge(base: Params, updates: Mapping[str, Any], source: str, where: str) -> Params:
+    """params.merge with every error prefixed by the spec and the place in it."""
+    prefix = f"sweep spec {source}: {where}"
+    try:
+        return merge(base, updates, prefix)
+    except ConfigError as exc:
+        text = str(exc)
+        raise ConfigError(text if text.startswith(prefix) else f"{prefix}: {text}") from None
+
+
 def _number(source: str, where: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
         raise _fail(source, f"{where}: expected a finite number, got {value!r}")
@@ -156,7 +166,7 @@ def _axis(source: str, where: str, doc: Any, base: Params, random: bool) -> Axis
         raise _fail(source, f"{where}: 'key' must be a parameter key or a list of them, got {keys_doc!r}")
     for k in keys:
         if k not in base:
-            merge(base, {k: None}, f"sweep spec {source}: {where}")  # raises: unknown parameter, with hints
+            _merge(base, {k: None}, source, where)  # raises: unknown parameter, with hints
     scale, mismatch = doc.get("scale", False), doc.get("mismatch", False)
     if not isinstance(scale, bool) or not isinstance(mismatch, bool):
         raise _fail(source, f"{where}: scale and mismatch must be true or false")
@@ -190,7 +200,7 @@ def _axis(source: str, where: str, doc: Any, base: Params, random: bool) -> Axis
             raise _fail(source, f"{where}: {kind} lists a value twice")
         axis = Axis(name, keys, scale, mismatch, **{kind: tuple(items)})
     for number in (axis.values or axis.choice or axis.uniform or ()):
-        merge(base, axis.overrides(number, base), f"sweep spec {source}: {where}")  # type checks, key named
+        _merge(base, axis.overrides(number, base), source, where)  # type checks, key named
     return axis
 
 
@@ -221,12 +231,19 @@ def parse_spec(doc: Any, source: str = "<spec>") -> SweepSpec:
     sets = doc.get("set", {}) or {}
     if not isinstance(sets, Mapping):
         raise _fail(source, "set must be a mapping of parameter key: value")
-    base = merge(load_params(files), dict(sets), f"sweep spec {source}: set")
+    try:
+        files_params = load_params(files)
+    except ConfigError as exc:
+        raise _fail(source, f"params: {exc}") from None
+    base = _merge(files_params, dict(sets), source, "set")
     if "controller" in doc:
-        base = merge(base, {"control.controller": doc["controller"]}, f"sweep spec {source}: controller")
+        base = _merge(base, {"control.controller": doc["controller"]}, source, "controller")
     from .controllers import controller_spec
 
-    controller_spec(str(base["control.controller"]))  # an unknown name lists the allowed ones
+    try:
+        controller_spec(str(base["control.controller"]))  # an unknown name lists the allowed ones
+    except ConfigError as exc:
+        raise _fail(source, str(exc)) from None
     metrics = doc.get("metrics", list(DEFAULT_METRICS))
     if not isinstance(metrics, list) or not metrics or any(m not in SCALAR_METRICS for m in metrics):
         raise _fail(source, f"metrics must be a list of: {', '.join(SCALAR_METRICS)}; got {metrics!r}")
@@ -332,7 +349,7 @@ def make_case(spec: SweepSpec, point: Mapping[str, Value]) -> Case:
         overrides.update(moved)
         if a.mismatch:
             keeps.update({k: base[k] for k, v in moved.items() if v != base[k]})
-    params = merge(base, overrides, f"sweep spec {spec.source}: case {dict(point)}")
+    params = _merge(base, overrides, spec.source, f"case {dict(point)}")
     ctrl = {**params, **keeps} if keeps else None
     full_point = {a.name: point.get(a.name, a.base_point(base)) for a in spec.axes}
     moved_only = {k: v for k, v in overrides.items() if v != base[k]}
