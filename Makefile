@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 RESULTS ?= results
 
-.PHONY: demo test lint mutants venv bench bench-hil bench-bags bench-thruster clean
+.PHONY: demo test lint mutants venv bench bench-hil bench-bags bench-thruster bench-sweep sweep-demo clean
 
 venv: $(STAMP)
 
@@ -62,6 +62,16 @@ mutants: $(STAMP)
 # issue 8: stability boundary, goal table and every controller under the thruster limits (1-3 min)
 bench-thruster: $(STAMP)
 	nice -n 10 $(BIN)/python bench/thruster.py --out $(RESULTS)/thruster
+
+# issue 9: cases per minute of riser-sim sweep with 1 worker and every core, per integrator (2-4 min)
+bench-sweep: $(STAMP)
+	nice -n 10 $(BIN)/python bench/sweep.py
+
+# issue 9: robustness sweep of adaptive_inverse_hil on thruster.yaml, 25 cases of 300 s (1-2 min on 2 cores);
+# a second run resumes (nothing to do); rm -rf $(RESULTS)/sweep_demo to compute it again
+sweep-demo: $(STAMP)
+	$(BIN)/riser-sim sweep src/riser_core/config/sweeps/demo.yaml --out $(RESULTS)/sweep_demo
+	@echo "table: $(RESULTS)/sweep_demo/summary.md  figure: $(RESULTS)/sweep_demo/sweep.png  rows: cases.csv, cases.jsonl"
 
 bench-hil: $(STAMP)
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(BIN)/python bench/hil.py

@@ -30,14 +30,14 @@ COPY = ("src", "riser_msgs_py", "riser_plant", "riser_controller", "tests", "bag
 FAST_TESTS = ("tests/test_laws.py", "tests/test_backlash.py", "tests/test_controllers.py", "tests/test_drivers.py",
               "tests/test_fd_validation.py", "tests/test_energy.py", "tests/test_loads.py", "tests/test_convert.py",
               "tests/test_metrics.py", "tests/test_thruster.py", "tests/test_hil_controller.py",
-              "tests/test_registry.py")
+              "tests/test_registry.py", "tests/test_sweep.py")  # test_sweep last: ~1 min of real Dask processes
 SLOW = "not boundscheck and not recompiles"  # the two subprocess-compiling registry tests
 
 
 @dataclass(frozen=True)
 class Mutant:
     name: str
-    area: str  # laws | actuator | stencil | loads | metrics | message
+    area: str  # laws | actuator | stencil | loads | metrics | message | sweep
     file: str
     old: str
     new: str
@@ -46,6 +46,7 @@ class Mutant:
 
 K, L, A, P = "src/riser_core/kernels.py", "src/riser_core/laws.py", "src/riser_core/actuator.py", "src/riser_core/plant.py"
 CV = "riser_msgs_py/riser_msgs_py/convert.py"
+SW = "src/riser_core/sweep.py"
 MUTANTS = (
     # ---- controller laws ----
     Mutant("beta_dropped_14", "laws", L, "lam * beta * alpha  # (14)", "lam * alpha  # (14)",
@@ -126,6 +127,14 @@ MUTANTS = (
     Mutant("stamp_microseconds", "message", CV, "return Time(sec=int(ns // NS_PER_S), nanosec=int(ns % NS_PER_S))",
            "return Time(sec=int(ns // NS_PER_S), nanosec=int(ns % NS_PER_S) // 1000)",
            "stamps written in microseconds in the nanosec field"),
+    # ---- robustness sweeps (riser-sim sweep) ----
+    Mutant("sweep_mismatch_lost", "sweep", SW, "sc.controller = Controller(str(cp[\"control.controller\"]), cp, sc.control_period)",
+           "sc.controller = Controller(str(cp[\"control.controller\"]), sc.params, sc.control_period)",
+           "mismatch: the controller is built from the plant's true parameters instead of the ones it assumes"),
+    Mutant("sweep_resume_forgets", "sweep", SW, "self.done = {r[\"case_id\"] for r in rows}", "self.done = set()",
+           "resume: the finished rows are not counted as done, so a re-run computes and appends them again"),
+    Mutant("sweep_no_resubmit", "sweep", SW, "if n > RESUBMIT:", "if n > 0:",
+           "a case the scheduler gave up on (its worker was killed) is dropped instead of resubmitted"),
 )
 
 

@@ -202,7 +202,9 @@ def _stop(procs: list[subprocess.Popen]) -> None:
 def test_a_sweep_on_a_cluster_survives_a_killed_worker_and_equals_riser_sim_run(tmp_path: Path):
     from distributed import Client
 
-    env = dict(os.environ, DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES="3")
+    # allowed-failures 0: the scheduler gives up on a case at its first lost worker (KilledWorker), so the
+    # sweep's own resubmission is what finishes it (with the default 3 the scheduler re-runs it by itself)
+    env = dict(os.environ, DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES="0")
     sched_file = tmp_path / "scheduler.json"
     procs = [_start([DASK, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
                      "--scheduler-file", str(sched_file)], tmp_path / "scheduler.log", env)]
@@ -239,6 +241,7 @@ def test_a_sweep_on_a_cluster_survives_a_killed_worker_and_equals_riser_sim_run(
         assert len((out / "cases.jsonl").read_text().splitlines()) == 12 == len((out / "cases.csv").read_text().splitlines()) - 1
         by_id = {r["case_id"]: r for r in rows}
         assert by_id[killed_case]["worker"] == "wB" and by_id[killed_case]["status"] == "ok"  # finished elsewhere
+        assert f"case {killed_case} resubmitted (KilledWorker" in err
         assert (out / "summary.md").is_file() and (out / "sweep.png").stat().st_size > 10_000
         # the killed worker's case and one case computed by worker A before the kill, as riser-sim run
         from_a = [r for r in rows if r["worker"] == "wA"]
@@ -288,6 +291,7 @@ def test_an_interrupted_sweep_keeps_its_rows_and_resumes_without_recomputing_the
     assert f"{len(kept)} already in {out}, {20 - len(kept)} to run" in err2
     rows = read_rows(out)
     assert len(rows) == 20 and len({r["case_id"] for r in rows}) == 20
+    assert len((out / "cases.jsonl").read_text().splitlines()) == 20 == len((out / "cases.csv").read_text().splitlines()) - 1
     assert rows[: len(kept)] == kept  # the finished rows untouched (wall time, worker, run id)
     assert {r["run"] for r in rows[len(kept):]} != {kept[0]["run"]} and len({r["run"] for r in rows[len(kept):]}) == 1
     assert sorted(r["case_id"] for r in rows) == sorted(c.case_id for c in load_spec(spec).cases())

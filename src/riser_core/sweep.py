@@ -163,6 +163,13 @@ def read_rows(out: Path) -> list[dict[str, Any]]:
     return rows
 
 
+def rebuild_csv(spec: SweepSpec, out: Path, rows: list[dict[str, Any]]) -> None:
+    """Write cases.csv from the record's rows (after a kill or Ctrl-C it may lack the last row)."""
+    tmp = out / (CSV + ".tmp")
+    tmp.write_text(",".join(csv_header(spec)) + "\n" + "".join(csv_line(spec, r) for r in rows))
+    os.replace(tmp, out / CSV)
+
+
 class RowLog:
     """Appends rows to cases.jsonl then cases.csv; writes each case id at most once."""
 
@@ -170,9 +177,7 @@ class RowLog:
         self.spec, self.out = spec, out
         self.rows = list(rows)
         self.done = {r["case_id"] for r in rows}
-        tmp = out / (CSV + ".tmp")  # rebuild the CSV from the record (it may lack the last row after a kill)
-        tmp.write_text(",".join(csv_header(spec)) + "\n" + "".join(csv_line(spec, r) for r in rows))
-        os.replace(tmp, out / CSV)
+        rebuild_csv(spec, out, rows)
 
     def write(self, row: dict[str, Any]) -> bool:
         if row["case_id"] in self.done:
@@ -288,6 +293,8 @@ def run_sweep(spec: SweepSpec, out: Path, workers: Optional[int] = None, schedul
     t0 = time.perf_counter()
     old_term = signal.signal(signal.SIGTERM, _sigterm_as_interrupt) if _main_thread() else None
     try:
+        if todo and scheduler is None:
+            _load_kernels(spec)
         if todo:
             _compute(spec, todo, rowlog, report, run_id, workers, scheduler, log)
     except KeyboardInterrupt:
@@ -296,9 +303,26 @@ def run_sweep(spec: SweepSpec, out: Path, workers: Optional[int] = None, schedul
         if old_term is not None:
             signal.signal(signal.SIGTERM, old_term)
         report.wall_s = time.perf_counter() - t0
-        report.counts = {s: sum(r.get("status") == s for r in rowlog.rows) for s in STATUSES}
-        write_report(spec, out, rowlog.rows, figure=figure)
+        # from the record on disk: an interrupt may have come between a row's append and its count here
+        ids = {c.case_id for c in cases}
+        rows = [r for r in read_rows(out) if r.get("case_id") in ids]
+        if len(rows) != len(rowlog.rows):
+            rebuild_csv(spec, out, rows)
+        report.computed = len(rows) - report.resumed
+        report.counts = {s: sum(r.get("status") == s for r in rows) for s in STATUSES}
+        write_report(spec, out, rows, figure=figure)
     return report
+
+
+def _load_kernels(spec: SweepSpec) -> None:
+    """Load numba's cache of the kernels here (compiling them if an edit made it stale) before the local
+    workers start: they then read the cache, instead of each compiling the same kernels at once."""
+    from .simulation import Scenario, run
+
+    try:
+        run(Scenario(dict(spec.base), float(spec.base["grid.dt"]) * 10))
+    except RiserError:
+        pass  # the base case itself may be invalid (every case sets what it needs): the workers report it
 
 
 def _main_thread() -> bool:
@@ -334,7 +358,6 @@ def _compute(spec: SweepSpec, todo: list, rowlog: RowLog, report: SweepReport, r
                         print(f"riser-sim sweep: warning: worker {row.get('worker')} runs riser_core "
                               f"{row.get('version')}, this client {__version__}", file=log, flush=True)
                     if rowlog.write(row):
-                        report.computed += 1
                         _progress(log, rowlog, report, row)
                     continue
                 # the scheduler gave up on it (KilledWorker: its workers died) or it was cancelled: resubmit

@@ -5,7 +5,8 @@ a uniform random axis: BINS equal-width bins over [lo, hi]), with the count of o
 and the median, minimum and maximum of each chosen metric over the ok cases. In a one-at-a-time grid an
 axis's table uses only the cases in which every other grid axis is at its base value (the other axes' rows
 would mix in their own effect). The figure has one panel per metric and axis: every ok case as a dot, the
-group medians joined by a line, each diverged case as a red x at the top edge.
+group medians joined by a line, each diverged case as a red x at the top edge; a row of panels (one metric)
+shares its y scale, so the parameters compare at a glance.
 """
 from __future__ import annotations
 
@@ -122,7 +123,8 @@ def plot_sweep(spec: SweepSpec, rows: Sequence[Mapping[str, Any]], path: Path) -
 
     axes, metrics = spec.axes, spec.metrics
     fig, grid = plt.subplots(len(metrics), len(axes), figsize=(3.4 * len(axes) + 0.6, 2.6 * len(metrics) + 0.6),
-                             squeeze=False, constrained_layout=True)
+                             squeeze=False, constrained_layout=True, sharey="row")  # one scale per metric:
+    #                                                     which parameter matters shows at a glance
     for j, axis in enumerate(axes):
         use = axis_rows(spec, axis, rows)
         gs = groups(axis, use)
