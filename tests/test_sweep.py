@@ -268,7 +268,8 @@ def test_a_sweep_on_a_cluster_survives_a_killed_worker_and_equals_riser_sim_run(
 # ---- Ctrl-C and resume with the default local cluster ----
 
 def test_an_interrupted_sweep_keeps_its_rows_and_resumes_without_recomputing_them(tmp_path: Path):
-    doc = {**HIL_SPEC, "duration": 10.0, "grid": {"axes": [
+    # 20 cases of 30 s (~0.2 s each on a quiet machine): the interrupt after two rows lands well before the end
+    doc = {**HIL_SPEC, "duration": 30.0, "grid": {"axes": [
         {"key": "riser.T", "scale": True, "mismatch": True, "values": [0.7, 0.75, 0.8, 0.85, 0.9, 1.1, 1.15, 1.2, 1.25, 1.3]},
         {"key": "backlash.B", "values": [0.0, 6.0e6]}]}}
     spec = write_spec(tmp_path / "spec.yaml", doc)
