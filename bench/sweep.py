@@ -8,7 +8,10 @@ know (`fd`; `exact` too once `grid.integrator` exists) and each worker count it 
 - cases/min overall: every case over the whole sweep's wall time, the cluster's start-up included;
 - cases/min steady: (cases - workers) over the time from the first to the last finished row (start-up and
   each worker's first case, which loads numba's cache, left out);
-- the mean wall time of one case inside a worker; and the speed-up from 1 to 2 (or all) workers.
+- the mean wall and CPU time of one case inside a worker, and the rate the CPU time allows if each worker
+  had a core to itself (workers x 60 / CPU s): on a machine shared with other jobs the wall-time rates show
+  the contention, this column what the sweep itself costs;
+- the speed-up from 1 to 2 (or all) workers.
 
     python bench/sweep.py [--cases N] [--duration S] [--workers 1 2 ...] [--integrators fd exact]
 
@@ -60,7 +63,7 @@ def measure(spec, workers: int) -> dict:
     span = done[-1] - done[workers - 1] if steady_n > 0 else float("nan")
     return {"n": len(rows), "wall": wall, "overall": 60.0 * len(rows) / wall,
             "steady": 60.0 * steady_n / span if steady_n > 0 and span > 0 else float("nan"),
-            "case_s": statistics.mean(r["wall_s"] for r in rows)}
+            "case_s": statistics.mean(r["wall_s"] for r in rows), "cpu_s": statistics.mean(r["cpu_s"] for r in rows)}
 
 
 def main() -> int:
@@ -79,8 +82,9 @@ def main() -> int:
     print(f"{os.cpu_count()} cores; {args.cases} cases of {args.duration:g} s (adaptive_inverse_hil, thruster.yaml, "
           f"10 ms); 1-minute load average before: {os.getloadavg()[0]:.2f}", flush=True)
     run(Scenario(bench_spec(1, 0.02, None).base, 0.02))  # numba's cache loaded (or compiled) once, here
-    lines = ["| integrator | workers | cases | wall [s] | cases/min overall | cases/min steady | s per case in a worker |",
-             "| --- | --- | --- | --- | --- | --- | --- |"]
+    lines = ["| integrator | workers | cases | wall [s] | cases/min overall | cases/min steady | wall s per case in a worker "
+             "| CPU s per case | cases/min if each worker had a core |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for integ in integrators:
         spec = bench_spec(args.cases, args.duration, integ)
         rates = {}
@@ -88,7 +92,7 @@ def main() -> int:
             m = measure(spec, w)
             rates[w] = m
             row = (f"| {integ or 'fd'} | {w} | {m['n']} | {m['wall']:.1f} | {m['overall']:.1f} | {m['steady']:.1f} | "
-                   f"{m['case_s']:.2f} |")
+                   f"{m['case_s']:.2f} | {m['cpu_s']:.2f} | {60.0 * w / m['cpu_s']:.0f} |")
             lines.append(row)
             print(row, flush=True)
         if len(rates) > 1:

@@ -274,12 +274,14 @@ def test_an_interrupted_sweep_keeps_its_rows_and_resumes_without_recomputing_the
         {"key": "backlash.B", "values": [0.0, 6.0e6]}]}}
     spec = write_spec(tmp_path / "spec.yaml", doc)
     out = tmp_path / "out"
-    first = riser_sim("sweep", str(spec), "--out", str(out), "--workers", "1", "--no-figure")
+    first = riser_sim("sweep", str(spec), "--out", str(out), "--workers", "1", "--no-figure", start_new_session=True)
     wait_for(lambda: len(read_rows(out)) >= 2, "two finished rows", proc=first)
     children = psutil.Process(first.pid).children(recursive=True)
-    first.send_signal(signal.SIGINT)
+    assert children, "the local cluster's worker processes"
+    os.killpg(first.pid, signal.SIGINT)  # as a terminal's Ctrl-C: to the sweep and its workers (its own group)
     _, err1 = first.communicate(timeout=DEADLINE)
     assert first.returncode == 130 and "re-run the same command to resume" in err1, err1
+    assert "Traceback" not in err1, err1  # the workers leave the shutdown to the sweep
     kept = read_rows(out)
     assert 2 <= len(kept) < 20
     gone, alive = psutil.wait_procs(children, timeout=60)

@@ -67,7 +67,7 @@ def run_case(task: Mapping[str, Any]) -> dict[str, Any]:
     from .controllers import Controller
     from .simulation import Scenario, run
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     row: dict[str, Any] = {"case_id": task["case_id"], "status": "error", "message": "", "metrics": {},
                            "diverged_at": None}
     try:
@@ -86,7 +86,7 @@ def run_case(task: Mapping[str, Any]) -> dict[str, Any]:
         row["message"] = " ".join(str(exc).split())
     except Exception as exc:  # a bug or a numerical failure of this case: a row, not a lost sweep
         row["message"] = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
-    row.update(wall_s=time.perf_counter() - t0, worker=_worker_name(), host=socket.gethostname(), pid=os.getpid(),
+    row.update(wall_s=time.perf_counter() - t0, cpu_s=time.process_time() - c0, worker=_worker_name(), host=socket.gethostname(), pid=os.getpid(),
                version=__version__)
     return row
 
@@ -105,7 +105,7 @@ def _json_safe(value: Any) -> Any:
 
 def csv_header(spec: SweepSpec) -> list[str]:
     return (["case_id", "status"] + [a.name for a in spec.axes] + list(SCALAR_METRICS)
-            + ["diverged_at", "wall_s", "worker", "run", "finished", "equivalent_run", "message"])
+            + ["diverged_at", "wall_s", "cpu_s", "worker", "run", "finished", "equivalent_run", "message"])
 
 
 def _csv_cell(value: Any) -> str:
@@ -249,8 +249,15 @@ def dask_client(workers: Optional[int], scheduler: Optional[str]) -> Iterator[An
             client.close(timeout=10)
         return
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                           host="127.0.0.1", silence_logs=logging.ERROR)
+    # the worker processes start with SIGINT ignored (inherited through spawn): a terminal's Ctrl-C reaches the
+    # whole process group, and only this process should act on it (it stops the cluster in order, no tracebacks)
+    old_int = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
+    try:
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                               host="127.0.0.1", silence_logs=logging.ERROR)
+    finally:
+        if old_int is not None:
+            signal.signal(signal.SIGINT, old_int)
     client = Client(cluster, set_as_default=False)
     try:
         yield client
