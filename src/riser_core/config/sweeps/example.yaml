@@ -1,5 +1,5 @@
 # A small robustness sweep (riser-sim sweep --print-example): adaptive_inverse_hil on the HIL scenario
-# (thruster.yaml: 2 MN, 1 MN/s thruster, 100 Hz), 16 cases of 30 s; about 20-40 s on 2 cores. Run it:
+# (thruster.yaml: 2 MN, 1 MN/s thruster, 100 Hz), 14 cases of 30 s; about 15-30 s on 2 cores. Run it:
 #   riser-sim sweep --print-example > example.yaml
 #   riser-sim sweep example.yaml --out results/sweep_example            # every core; --workers N; --scheduler tcp://..
 # Results: cases.csv / cases.jsonl (one row per case, appended as each finishes), summary.md, sweep.png.
