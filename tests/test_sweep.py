@@ -215,7 +215,8 @@ def test_a_sweep_on_a_cluster_survives_a_killed_worker_and_equals_riser_sim_run(
         assert address.startswith("tcp://127.0.0.1:")
         for name in ("wA", "wB"):
             procs.append(_start([DASK, "worker", address, "--name", name, "--nthreads", "1", "--no-nanny",
-                                 "--no-dashboard", "--host", "127.0.0.1"], tmp_path / f"{name}.log", env))
+                                 "--no-dashboard", "--host", "127.0.0.1", "--local-directory", str(tmp_path / name)],
+                                tmp_path / f"{name}.log", env))
         with Client(address, timeout="60s", set_as_default=False) as client:
             client.wait_for_workers(2, timeout=DEADLINE)
             names = {w["name"]: a for a, w in client.scheduler_info()["workers"].items()}
