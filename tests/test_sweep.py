@@ -126,6 +126,7 @@ def test_random_samples_are_seeded_and_inside_their_ranges():
     ({"duration": 1.0, "grid": [{"key": "riser.TT", "values": [1.0]}]}, "unknown parameter 'riser.TT'"),
     ({"duration": 1.0, "grid": [{"key": "control.controller", "scale": True, "values": [1.0]}]}, "scale: true needs numeric"),
     ({"duration": 1.0, "grid": [{"key": "riser.T", "uniform": [1.0, 2.0]}]}, "give exactly one of values"),
+    ({"duration": 1.0, "grid": [{"key": "thruster.tau_max", "scale": True, "values": [2.0]}]}, "is 0 at base"),
     ({"duration": 1.0, "random": {"n": 0, "axes": [{"key": "riser.T", "uniform": [1.0, 2.0]}]}}, "random.n must be a positive"),
     ({"duration": 1.0, "random": {"n": 2, "axes": [{"key": "riser.T", "uniform": [2.0, 1.0]}]}}, "uniform needs lo < hi"),
     ({"duration": 1.0}, "give a 'grid' and/or a 'random' block"),
@@ -299,3 +300,15 @@ def test_an_interrupted_sweep_keeps_its_rows_and_resumes_without_recomputing_the
     assert rows[: len(kept)] == kept  # the finished rows untouched (wall time, worker, run id)
     assert {r["run"] for r in rows[len(kept):]} != {kept[0]["run"]} and len({r["run"] for r in rows[len(kept):]}) == 1
     assert sorted(r["case_id"] for r in rows) == sorted(c.case_id for c in load_spec(spec).cases())
+
+
+def test_a_diverging_case_and_a_failing_case_are_rows_with_their_status():
+    """The paper-exact law diverges at a 1 ms control period (registry: from 8e-5 s); a period that is not a
+    whole multiple of dt is an error of that case only."""
+    spec = parse_spec({"duration": 5.0, "controller": "adaptive_inverse",
+                       "grid": [{"key": "control.period", "values": [0.001, 3.3e-5]}]})
+    diverged, failed = (run_case(c.task(spec.duration)) for c in spec.cases())
+    assert diverged["status"] == "diverged" and 0.0 < diverged["diverged_at"] <= 5.0
+    assert diverged["message"].startswith("diverged at t = ") and diverged["metrics"]["max_abs_p"] > 1e4
+    assert failed["status"] == "error" and "must be a whole multiple of grid.dt" in failed["message"]
+    assert failed["metrics"] == {} and failed["wall_s"] >= 0.0

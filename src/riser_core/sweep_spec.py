@@ -174,6 +174,9 @@ def _axis(source: str, where: str, doc: Any, base: Params, random: bool) -> Axis
         for k in keys:
             if isinstance(base[k], bool) or not isinstance(base[k], (int, float)):
                 raise _fail(source, f"{where}: scale: true needs numeric parameters, {k} is {base[k]!r}")
+            if base[k] == 0:  # e.g. thruster.tau_max in the paper scenario (0 = off)
+                raise _fail(source, f"{where}: {k} is 0 at base, so every factor gives 0; give absolute values "
+                                    "(scale: false) or a base file that sets it (e.g. params: [thruster.yaml])")
     name = doc.get("name", "+".join(keys))
     if not isinstance(name, str) or not name:
         raise _fail(source, f"{where}: name must be a non-empty string")
