@@ -56,10 +56,10 @@ def write_spec(path: Path, doc: dict) -> Path:
 
 
 # the HIL scenario with a tension mismatch (adaptive_inverse_hil assumes T_nom, which stays) and the true backlash
-HIL_SPEC = {"duration": 20.0, "controller": "adaptive_inverse_hil", "params": ["thruster.yaml"],
+HIL_SPEC = {"duration": 30.0, "controller": "adaptive_inverse_hil", "params": ["thruster.yaml"],
             "set": {"output.rms_window": 10.0},
             "grid": {"mode": "product", "axes": [
-                {"key": "riser.T", "scale": True, "mismatch": True, "values": [0.7, 0.9, 1.1, 1.3]},
+                {"key": "riser.T", "scale": True, "mismatch": True, "values": [0.7, 0.85, 1.0, 1.15, 1.3]},
                 {"key": "backlash.B", "values": [0.0, 3.0e6, 6.0e6]}]}}
 
 
@@ -240,7 +240,7 @@ def test_a_sweep_on_a_cluster_survives_a_killed_worker_and_equals_riser_sim_run(
         rows = read_rows(out)
         expected = [c.case_id for c in load_spec(spec).cases()]
         assert sorted(r["case_id"] for r in rows) == sorted(expected)  # every case exactly once
-        assert len((out / "cases.jsonl").read_text().splitlines()) == 12 == len((out / "cases.csv").read_text().splitlines()) - 1
+        assert len((out / "cases.jsonl").read_text().splitlines()) == 15 == len((out / "cases.csv").read_text().splitlines()) - 1
         by_id = {r["case_id"]: r for r in rows}
         assert by_id[killed_case]["worker"] == "wB" and by_id[killed_case]["status"] == "ok"  # finished elsewhere
         assert f"case {killed_case} resubmitted (KilledWorker" in err
