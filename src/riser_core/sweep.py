@@ -235,7 +235,11 @@ def dask_client(workers: Optional[int], scheduler: Optional[str]) -> Iterator[An
     """A distributed Client on `scheduler`, or on a LocalCluster of `workers` processes (default: one per core)."""
     import logging
 
-    from distributed import Client, LocalCluster
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise ConfigError("riser-sim sweep needs Dask's distributed package (in requirements.lock; "
+                          "pip install distributed)") from None
 
     if scheduler:
         try:
