@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 RESULTS ?= results
 
-.PHONY: demo test lint mutants venv bench bench-hil bench-bags bench-thruster bench-modbus bench-exact soak clean
+.PHONY: demo test lint mutants venv bench bench-hil bench-bags bench-thruster bench-modbus bench-exact bench-sweep sweep-demo soak clean
 
 venv: $(STAMP)
 
@@ -43,6 +43,7 @@ MYPY_MODULES := src/riser_core/names.py src/riser_core/registry.py src/riser_cor
 	src/riser_core/controllers.py src/riser_core/actuator.py src/riser_core/simulation.py src/riser_core/metrics.py \
 	src/riser_core/outputs.py src/riser_core/_cache.py src/riser_core/loads.py src/riser_core/errors.py src/riser_core/faults.py src/riser_core/guards.py \
 	src/riser_core/design.py src/riser_core/exact.py \
+	src/riser_core/sweep.py src/riser_core/sweep_spec.py src/riser_core/sweep_report.py src/riser_core/sweep_cli.py \
 	riser_plant/riser_plant/assemble.py src/riser_core/checkpoint.py riser_plant/riser_plant/modbus_map.py riser_plant/riser_plant/modbus_link.py \
 	riser_plant/riser_plant/modbus_emulator.py riser_plant/riser_plant/hil_modbus.py
 
@@ -67,6 +68,16 @@ bench-thruster: $(STAMP)
 # issue 9: the exact sampled-data integrator against fd: real-time factors, agreement, cost against N (2-4 min)
 bench-exact: $(STAMP)
 	nice -n 10 $(BIN)/python bench/exact.py
+
+# issue 9: cases per minute of riser-sim sweep with 1 worker and every core, per integrator (2-4 min)
+bench-sweep: $(STAMP)
+	nice -n 10 $(BIN)/python bench/sweep.py
+
+# issue 9: robustness sweep of adaptive_inverse_hil on thruster.yaml, 25 cases of 300 s (1-2 min on 2 cores);
+# a second run resumes (nothing to do); rm -rf $(RESULTS)/sweep_demo to compute it again
+sweep-demo: $(STAMP)
+	$(BIN)/riser-sim sweep src/riser_core/config/sweeps/demo.yaml --out $(RESULTS)/sweep_demo
+	@echo "table: $(RESULTS)/sweep_demo/summary.md  figure: $(RESULTS)/sweep_demo/sweep.png  rows: cases.csv, cases.jsonl"
 
 bench-hil: $(STAMP)
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(BIN)/python bench/hil.py

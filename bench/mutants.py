@@ -32,7 +32,8 @@ FAST_TESTS = ("tests/test_laws.py", "tests/test_backlash.py", "tests/test_contro
               "tests/test_metrics.py", "tests/test_thruster.py", "tests/test_hil_controller.py",
               "tests/test_registry.py", "tests/test_gains.py", "tests/test_faults.py",
               "tests/test_guards.py", "tests/test_checkpoint.py", "tests/test_diagnostics.py",
-              "tests/test_exact.py")
+              "tests/test_exact.py",
+              "tests/test_sweep.py")  # test_sweep last: ~1 min of real Dask processes
 SLOW = "not boundscheck and not recompiles"  # the two subprocess-compiling registry tests
 SKIPPED = "SKIPPED"  # every test of the mutant skipped here (neither caught nor missed)
 
@@ -40,7 +41,7 @@ SKIPPED = "SKIPPED"  # every test of the mutant skipped here (neither caught nor
 @dataclass(frozen=True)
 class Mutant:
     name: str
-    area: str  # laws | actuator | stencil | loads | metrics | design | message | faults | guard | seam | restart | diag | multihost | exact
+    area: str  # laws | actuator | stencil | loads | metrics | design | message | faults | guard | seam | restart | diag | multihost | exact | sweep
     file: str
     old: str
     new: str
@@ -59,6 +60,7 @@ CK, DG = "src/riser_core/checkpoint.py", "riser_msgs_py/riser_msgs_py/diagnostic
 HIL = "riser_plant/riser_plant/hil.py"
 MULTIHOST = ("tests/test_multihost.py",)  # needs root (network namespaces); run under `ip netns exec`
 EX = "src/riser_core/exact.py"
+SW = "src/riser_core/sweep.py"
 MUTANTS = (
     # ---- controller laws ----
     Mutant("beta_dropped_14", "laws", L, "lam * beta * alpha  # (14)", "lam * alpha  # (14)",
@@ -206,6 +208,14 @@ MUTANTS = (
            'cmd = [sys.executable, "-m", module, "--ros-args", "--params-file", str(param_file),',
            'cmd = [sys.executable, "-m", module, "--ros-args", "--params-file", param_file.name,',
            "the node command names params.yaml without its folder (fails when started from elsewhere)", MULTIHOST),
+    # ---- robustness sweeps (riser-sim sweep) ----
+    Mutant("sweep_mismatch_lost", "sweep", SW, "sc.controller = Controller(str(cp[\"control.controller\"]), cp, sc.control_period)",
+           "sc.controller = Controller(str(cp[\"control.controller\"]), sc.params, sc.control_period)",
+           "mismatch: the controller is built from the plant's true parameters instead of the ones it assumes"),
+    Mutant("sweep_resume_forgets", "sweep", SW, "self.done = {r[\"case_id\"] for r in rows}", "self.done = set()",
+           "resume: the finished rows are not counted as done, so a re-run computes and appends them again"),
+    Mutant("sweep_no_resubmit", "sweep", SW, "if n > RESUBMIT:", "if n > 0:",
+           "a case the scheduler gave up on (its worker was killed) is dropped instead of resubmitted"),
 )
 
 

@@ -8,6 +8,8 @@
     riser-sim controllers                              print the table of controllers (from the registry)
     riser-sim gains [--controller NAME] [--params ...] [--set design.xi=...] [--objective bound|rate|margin]
                     [--as-printed] [--json]            the paper's design conditions (32), (42)-(47), iota, (54)
+    riser-sim sweep SPEC.yaml --out DIR [--workers N | --scheduler tcp://HOST:PORT] [--force] [--no-figure]
+    riser-sim sweep --print-example                    a robustness sweep on every core or a Dask cluster (sweep.py)
 
 Errors are one line on stderr and exit status 2 (bad input) or 3 (the closed loop diverged; what was
 computed up to then is still written). `gains` exits 1 when a design condition does not hold.
@@ -79,6 +81,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("controllers", help="print the table of controllers (markdown, from the registry)")
     add_gains_args(sub.add_parser("gains", help="evaluate the paper's design conditions (32), (42)-(47), "
                                   "the decay rate iota and the ultimate bound (54) for a controller's gains"))
+    from .sweep_cli import add_sweep_parser
+
+    add_sweep_parser(sub)
     pp = sub.add_parser("params", help="print the resolved parameters (ROS 2 parameter-file format)")
     pp.add_argument("--params", action="append", default=[], metavar="FILE.yaml")
     pp.add_argument("--set", action="append", default=[], metavar="key=value")
@@ -238,6 +243,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return cmd_run(args)
         if args.command == "gains":
             return cmd_gains(args)
+        if args.command == "sweep":
+            from .sweep_cli import cmd_sweep
+
+            return cmd_sweep(args)
         return cmd_compare(args)
     except RiserError as exc:
         print(f"riser-sim: error: {exc}", file=sys.stderr)
