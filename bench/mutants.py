@@ -233,6 +233,13 @@ def apply(root: Path, m: Mutant) -> None:
     (root / m.file).write_text(original_text(root, m).replace(m.old, m.new))
 
 
+# The areas with a test file of their own: a mutant there runs that file first (then, if it passed, the rest of
+# the fast tests), so it is caught in seconds instead of after every other fast test.
+AREA_TESTS = {"design": "tests/test_gains.py", "faults": "tests/test_faults.py", "exact": "tests/test_exact.py",
+              "guard": "tests/test_guards.py", "restart": "tests/test_checkpoint.py",
+              "diag": "tests/test_diagnostics.py", "sweep": "tests/test_sweep.py"}
+
+
 def run_tests(root: Path, m: Mutant | None = None) -> tuple[bool, str, float]:
     """(tests failed, the first failing test or '', seconds) for the tree at `root`."""
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(str(root / p) for p in ("src", "riser_msgs_py", "riser_plant",
@@ -240,6 +247,8 @@ def run_tests(root: Path, m: Mutant | None = None) -> tuple[bool, str, float]:
     env.pop("NUMBA_CACHE_DIR", None)
     env["RISER_PLANTED_BUGS"] = "1"  # hypothesis tests report the first failing example without shrinking it
     tests = [t for t in FAST_TESTS if (root / t).exists()]
+    if m is not None and m.area in AREA_TESTS:
+        tests = [AREA_TESTS[m.area], *(t for t in tests if t != AREA_TESTS[m.area])]
     if m is not None and m.tests:  # ROS tests: each trial on its own domains (RISER_SEAM_DOMAIN, 3 per trial)
         tests = list(m.tests)
         env["RISER_SEAM_DOMAIN"] = str(150 + 3 * (MUTANTS.index(m) % 25))
