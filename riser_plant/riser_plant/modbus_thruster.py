@@ -149,9 +149,11 @@ class ModbusThrusterNode(SeamNode):
         self.send(0.0, 0)
 
     def diag_values(self) -> dict:
+        """The seam's values (lifecycle, watchdog, command rate, thrust) and the link's."""
         link = self.link
-        values: dict[str, object] = {"link": "up" if link is not None and link.up else "down",
-                                     "zero_while_down": self.zero_while_down}
+        values: dict[str, object] = dict(super().diag_values())
+        values.update({"link": "up" if link is not None and link.up else "down",
+                       "zero_while_down": self.zero_while_down})
         if link is not None:
             values["reconnects"] = link.reconnects
             values["link_failures"] = link.failures
