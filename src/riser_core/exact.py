@@ -42,13 +42,10 @@ from scipy.linalg import cdf2rdf, eig, expm
 
 from . import _cache  # noqa: F401  (stale-cache guard: must precede every @njit of the package)
 
-from .actuator import actuator_update
 from .errors import ConfigError
-from .faults import accept_thrust, apply_sensor_faults, apply_thruster_fault
 from .fd import Grid, Riser, initial_shape, lumped_damping, lumped_mass, stiffness_matrix
-from .kernels import boundary_signals, record_row
+from .kernels import boundary_signals, control_sample, record_row
 from .layouts import METRICS
-from .laws import controller_update
 from .loads import CurrentLoad, VesselDisturbance
 from .plant import new_track
 
@@ -365,13 +362,7 @@ def simulate(ea, ctrl, act, fa, hold, n_ctrl, n_out, n0, n1, trace, field, track
     p = ea.p
     n = n0
     while n < n1:
-        kc = n // n_ctrl  # the control sample's index
-        y0, y1, y3 = boundary_signals(p, dx)
-        y0, y1, y3 = apply_sensor_faults(fa, kc, y0, y1, y3)
-        gamma = controller_update(ctrl.kind, ctrl.gains, ctrl.state, y0, y1, y3, Tc)
-        tau = apply_thruster_fault(fa, kc, actuator_update(act.params, act.state, gamma, Tc))
-        hold[0] = accept_thrust(hold[0], tau)
-        hold[1] = gamma
+        control_sample(ctrl, act, fa, hold, p, dx, n // n_ctrl, Tc)  # the same sample as kernels.simulate
         if n % n_out == 0:
             _rows(ea, 1, p.shape[0])
             record_row(trace[n // n_out], n * dt, p, dx, hold[0], exact_disturbance(ea, n * dt), ctrl.state)

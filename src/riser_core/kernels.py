@@ -238,6 +238,18 @@ def record_row(row, t, p, dx, tau, d, st):
         row[N_TRACE_HEAD + j] = st[LOGGED_SLOTS[j]]
 
 
+@njit(cache=True, inline="always")
+def control_sample(ctrl, act, fa, hold, p, dx, kc, Tc):
+    """Control sample kc, the same in every fused loop (fd here, exact.simulate): sensors -> sensor faults ->
+    law -> actuator -> thruster fault -> the plant's input guard; hold = [tau in force, gamma]."""
+    y0, y1, y3 = boundary_signals(p, dx)
+    y0, y1, y3 = apply_sensor_faults(fa, kc, y0, y1, y3)
+    gamma = controller_update(ctrl.kind, ctrl.gains, ctrl.state, y0, y1, y3, Tc)
+    tau = apply_thruster_fault(fa, kc, actuator_update(act.params, act.state, gamma, Tc))
+    hold[0] = accept_thrust(hold[0], tau)
+    hold[1] = gamma
+
+
 @njit(cache=True)
 def simulate(pa, ctrl, act, fa, hold, n_ctrl, n_out, n0, n1, trace, field, track):
     """Fused headless loop over steps n0..n1-1: control every n_ctrl steps, a trace row every n_out steps.
@@ -261,13 +273,7 @@ def simulate(pa, ctrl, act, fa, hold, n_ctrl, n_out, n0, n1, trace, field, track
         if n >= offset + DIST_BLOCK:
             offset = _dist_block(dtable, n, dt, coef[C_D_MEAN], pa.d_amp, pa.d_om, pa.d_ph)
         if n == next_ctrl:
-            kc = n // n_ctrl  # the control sample's index
-            y0, y1, y3 = boundary_signals(p, dx)
-            y0, y1, y3 = apply_sensor_faults(fa, kc, y0, y1, y3)
-            gamma = controller_update(ctrl.kind, ctrl.gains, ctrl.state, y0, y1, y3, Tc)
-            tau = apply_thruster_fault(fa, kc, actuator_update(act.params, act.state, gamma, Tc))
-            hold[0] = accept_thrust(hold[0], tau)
-            hold[1] = gamma
+            control_sample(ctrl, act, fa, hold, p, dx, n // n_ctrl, Tc)
             # with no control (and no fault) the command is identically zero: one sample sets the hold for the run
             next_ctrl = next_ctrl + n_ctrl if ctrl.kind != L_NONE or fa.table.shape[0] else n1
         if n == next_out:
