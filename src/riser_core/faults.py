@@ -34,7 +34,6 @@ from typing import Any, NamedTuple
 from collections.abc import Mapping
 
 import numpy as np
-import yaml
 from numba import njit
 
 from . import _cache  # noqa: F401  (stale-cache guard: must precede every @njit of the package)
@@ -246,18 +245,10 @@ def parse(doc: Any, source: str) -> tuple[int, list[dict[str, Any]]]:
 
 def read_file(path: str | Path) -> tuple[int, list[dict[str, Any]]]:
     """Read and check a faults file."""
-    p = Path(path)
-    try:
-        text = p.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise FaultError(f"cannot read faults file {p}: {getattr(exc, 'strerror', None) or exc}") from None
-    try:
-        doc = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        from .params import yaml_reason
+    from .params import load_yaml_file
 
-        raise FaultError(f"{p}: not valid YAML ({yaml_reason(exc)})") from None
-    return parse(doc, str(p))
+    p = Path(path)
+    return parse(load_yaml_file(p, "faults file", FaultError), str(p))
 
 
 def _first_sample(t: float, period: float) -> int:

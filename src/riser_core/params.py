@@ -60,17 +60,24 @@ def yaml_reason(exc: yaml.YAMLError) -> str:
     return f"{problem} at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else problem
 
 
-def read_yaml(path: Union[str, Path]) -> Params:
-    """Read a parameter file (ROS 2 format or plain nested mapping) into flat dotted keys."""
-    p = Path(path)
+def load_yaml_file(p: Path, what: str, error: type[Exception], not_text: Union[str, None] = None) -> Any:
+    """The YAML document in file `p` (a `what`: "parameter file", "faults file"): an unreadable file or invalid
+    YAML is one `error` line naming the file and the reason (`not_text`: the reason given for a file that cannot
+    be decoded, when the exception has no strerror)."""
     try:
         text = p.read_text()
     except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"cannot read parameter file {p}: {getattr(exc, 'strerror', None) or 'not a text file'}") from None
+        raise error(f"cannot read {what} {p}: {getattr(exc, 'strerror', None) or not_text or exc}") from None
     try:
-        doc = yaml.safe_load(text)
+        return yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{p}: not valid YAML ({yaml_reason(exc)})") from None
+        raise error(f"{p}: not valid YAML ({yaml_reason(exc)})") from None
+
+
+def read_yaml(path: Union[str, Path]) -> Params:
+    """Read a parameter file (ROS 2 format or plain nested mapping) into flat dotted keys."""
+    p = Path(path)
+    doc = load_yaml_file(p, "parameter file", ConfigError, "not a text file")
     if doc is None:
         return {}
     return dict(_ros_section(doc, str(p)))
