@@ -7,3 +7,24 @@ from riser_core.params import load_params
 def params_with(*sets: str, **kw):
     """Paper parameters with `--set`-style overrides."""
     return load_params(sets=list(sets), **kw)
+
+
+def step_by_step(params, duration, each_sample=None):
+    """What the ROS graph does in lockstep: sensors -> controller -> actuator -> plant, one sample at a time
+    (one transition per sample with grid.integrator=exact). `each_sample(plant)` runs after every sample.
+    Returns the tip displacements p(w, t_k), the plant and the controller."""
+    import numpy as np
+
+    from riser_core.simulation import Scenario
+
+    sc = Scenario(params, duration)
+    plant, ctrl, act = sc.plant, sc.controller, sc.actuator
+    tips = []
+    for _ in range(sc.n_total // sc.n_ctrl):
+        y0, y1, y3 = plant.boundary()
+        tips.append(y0)
+        gamma = ctrl.update(y0, y1, y3)
+        plant.advance(act.update(gamma), sc.n_ctrl, gamma)
+        if each_sample is not None:
+            each_sample(plant)
+    return np.array(tips), plant, ctrl

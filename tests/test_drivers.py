@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from helpers import params_with
+from helpers import params_with, step_by_step
 from riser_core.layouts import METRICS
 from riser_core.reference import run_reference
 from riser_core.simulation import Scenario, run
@@ -31,20 +31,6 @@ def test_reference_catches_a_wrong_stencil():
     fused = run(Scenario(params, 2.0))
     _, _, p_end = run_reference(Scenario(params_with("control.controller=none", "riser.T=3.0000003e8"), 2.0))
     assert np.max(np.abs(fused.field[-1] - p_end)) > 1e-8
-
-
-def step_by_step(params, duration):
-    """What the ROS graph does in lockstep: sensors -> controller -> actuator -> plant, one sample at a time."""
-    sc = Scenario(params, duration)
-    plant, ctrl, act = sc.plant, sc.controller, sc.actuator
-    tips = []
-    for _ in range(sc.n_total // sc.n_ctrl):
-        y0, y1, y3 = plant.boundary()
-        tips.append(y0)
-        gamma = ctrl.update(y0, y1, y3)
-        tau = act.update(gamma)
-        plant.advance(tau, sc.n_ctrl, gamma)
-    return np.array(tips), plant, ctrl
 
 
 THRUSTER = ("thruster.tau_max=2e6", "thruster.rate_max=1e6", "thruster.time_constant=1.0")  # every limit on

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from scipy.linalg import eigh, expm
 
-from helpers import params_with
+from helpers import params_with, step_by_step
 from riser_core import cli
 from riser_core.errors import ConfigError
 from riser_core.layouts import METRICS
@@ -206,18 +206,8 @@ def test_fd_agrees_with_exact_within_the_half_step_bound_and_converges_to_it():
     assert 1.8 < diff / diff2 < 2.2  # first order in dt: fd converges to the exact solution
 
 
-def step_by_step(params, duration):
-    """What the ROS plant node does with grid.integrator=exact: one transition per sensor sample."""
-    sc = Scenario(params, duration)
-    plant, ctrl, act = sc.plant, sc.controller, sc.actuator
-    tips = []
-    for _ in range(sc.n_total // sc.n_ctrl):
-        y0, y1, y3 = plant.boundary()
-        tips.append(y0)
-        gamma = ctrl.update(y0, y1, y3)
-        plant.advance(act.update(gamma), sc.n_ctrl, gamma)
-        assert np.all(np.abs(plant.p) < 1e4)  # the node's divergence check reads the whole profile every sample
-    return np.array(tips), plant, ctrl
+def check_finite(plant) -> None:
+    assert np.all(np.abs(plant.p) < 1e4)  # the node's divergence check reads the whole profile every sample
 
 
 def test_sample_by_sample_driver_reproduces_the_fused_loop_bit_for_bit():
@@ -225,7 +215,7 @@ def test_sample_by_sample_driver_reproduces_the_fused_loop_bit_for_bit():
                          "output.period=0.01", "current.model=morison")
     sc = Scenario(params, 10.0)
     fused = run(sc)
-    tips, plant, ctrl = step_by_step(params, 10.0)
+    tips, plant, ctrl = step_by_step(params, 10.0, check_finite)
     assert np.array_equal(tips, fused.column("p_tip")[:-1])
     assert np.array_equal(plant.p, fused.field[-1])
     assert ctrl.snapshot() == fused.metrics.final_estimates
