@@ -73,11 +73,15 @@ lint: $(STAMP)
 	$(BIN)/ruff check $(LINT_PATHS)
 	$(BIN)/mypy $(MYPY_MODULES)
 
-# Two workers (one per core), each test file on one worker (a file's ROS domains are its own); then the realtime
+# The set-up first, its independent parts at once (lint, docs, kernels and the live-view test's npm client, once
+# the venv exists; -O keeps each part's output together). Then four workers on two cores: most ROS tests wait
+# on processes, discovery and realtime runs, so two workers leave a third of the CPU idle; each test file on one
+# worker (a file's ROS domains are its own), the longest files first (tests/conftest.py). Then the realtime
 # runs marked `timing` one at a time, on a machine nothing else of the suite loads. Every test has a time limit
-# (pyproject: timeout); the 15 slowest are listed. The live-view test's npm client is installed first.
-PYTEST_WORKERS ?= 2
-test: lint docs $(KERNELS) $(JS_DEPS)
+# (pyproject: timeout); the 15 slowest are listed.
+PYTEST_WORKERS ?= 4
+test:
+	$(MAKE) --no-print-directory -j4 -O lint docs kernels js-deps
 	$(BIN)/python -m pytest -q -n $(PYTEST_WORKERS) --dist loadfile --durations=15 -m "not timing"
 	$(BIN)/python -m pytest -q -m timing
 

@@ -7,6 +7,25 @@ import pytest
 from riser_core.params import load_params
 
 
+# The files that take longest (measured: each 25-70 s of test time on a 2-core machine), started first so that
+# under `make test`'s workers the short files fill the end instead of one long file running on alone. Then the
+# rest of the ROS tests, then the ROS-free ones (many short tests: the best filling). Only the order changes.
+LONGEST_FIRST = ("test_arbitration.py", "test_bags.py", "test_ros_graph.py", "test_registry.py", "test_command_path.py",
+                 "test_crash_restart.py", "test_twin.py", "test_param_tuning.py", "test_sensors_ros.py",
+                 "test_live.py", "test_cli.py", "test_sweep.py", "test_sensors.py", "test_modbus.py")
+FOLDERS = ("graph", "conformance", "core")
+
+
+def pytest_collection_modifyitems(session, config, items):
+    def key(item) -> tuple[int, int]:
+        path = item.path
+        first = LONGEST_FIRST.index(path.name) if path.name in LONGEST_FIRST else len(LONGEST_FIRST)
+        folder = FOLDERS.index(path.parent.name) if path.parent.name in FOLDERS else len(FOLDERS)
+        return first, folder
+
+    items.sort(key=key)  # stable: the tests of a file keep their order
+
+
 @pytest.fixture
 def paper_params():
     return load_params()

@@ -39,7 +39,6 @@ from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
-from scipy.linalg import eig, expm
 
 from .. import _cache  # noqa: F401  (stale-cache guard: must precede every @njit of the package)
 
@@ -258,6 +257,8 @@ def nominal_riser(params: Mapping[str, Any]) -> Riser:
 
 def _real_modes(A: np.ndarray, modes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(V, Lam, W): the `modes` lowest modes of A in real block form (0 = all); W = the rows of V^-1 for them."""
+    from scipy.linalg import eig  # here: a controller without the estimator does not import scipy (0.15 s a process)
+
     lam, vec = eig(A)
     order = np.argsort(np.abs(lam))
     cols: list[np.ndarray] = []
@@ -324,6 +325,8 @@ class Estimator:
         F[:m, :m] = Lam
         F[:m, m] = W @ b
         F[:m, n] = W @ b
+        from scipy.linalg import expm
+
         E = expm(F * Tc)
         Phi, Gam = E[:n, :n], E[:n, n].copy()
         # the readings and outputs on the nodes' rows of V (p_i = V[i-1] xi, v_i = V[N+i-1] xi)

@@ -21,7 +21,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import eigvals_banded
 
 from ..errors import ConfigError, StabilityError
 
@@ -131,12 +130,16 @@ def _stiffness_bands(riser: Riser, grid: Grid) -> np.ndarray:
 
 def natural_frequencies(riser: Riser, grid: Grid, count: int = 5) -> np.ndarray:
     """Lowest `count` undamped angular frequencies omega_k [rad/s] of the discrete model."""
+    from scipy.linalg import eigvals_banded  # here: the controller imports this module, not scipy (0.15 s a process)
+
     lam = eigvals_banded(_stiffness_bands(riser, grid), lower=True, select="i", select_range=(0, count - 1))
     return np.sqrt(np.sort(lam))
 
 
 def omega_max(riser: Riser, grid: Grid) -> float:
     """Largest angular frequency of the discrete model [rad/s]."""
+    from scipy.linalg import eigvals_banded
+
     N = grid.N
     lam = eigvals_banded(_stiffness_bands(riser, grid), lower=True, select="i", select_range=(N - 1, N - 1))
     return float(np.sqrt(lam[-1]))
