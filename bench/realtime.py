@@ -15,7 +15,7 @@ Variants:
   client        + --live and Foxglove's npm client subscribed to every channel (needs `make js-deps`);
   composed1k    --composed, adaptive_inverse_sd at 1 kHz;
   client1k      composed1k + --live and the client.
-`--before REV --after REV` adds `base` (and `composed1k` where both revisions have it) at two revisions of this
+`--before REV --after REV` adds `base` (and `composed1k` when it is among the variants) at two revisions of this
 repository, each from its own git worktree (PYTHONPATH points at it; the venv is this checkout's): a change's
 before/after figures in one sitting, e.g. `--before a684f3f^ --after a684f3f` for signed commands.
 Traffic stays on loopback. The machine may be shared: the load average is printed beside every run.
@@ -117,8 +117,8 @@ def main() -> None:
     p.add_argument("--seconds", type=float, default=60.0, help="simulated (= wall) seconds per run")
     p.add_argument("--repeats", type=int, default=2, help="runs of each variant")
     p.add_argument("--variants", nargs="+", default=["base", "sensors", "live", "client"], choices=sorted(VARIANTS))
-    p.add_argument("--before", metavar="REV", help="also run `base` at this revision (with --after)")
-    p.add_argument("--after", metavar="REV", help="also run `base` at this revision (with --before)")
+    p.add_argument("--before", metavar="REV", help="also run base (and composed1k) at this revision (with --after)")
+    p.add_argument("--after", metavar="REV", help="also run base (and composed1k) at this revision (with --before)")
     args = p.parse_args()
     if (args.before is None) != (args.after is None):
         p.error("--before and --after go together")
@@ -131,6 +131,8 @@ def main() -> None:
             if rev is not None:
                 tree = worktree(rev, Path(tmp) / tag)
                 cases.append((f"base @ {rev}", (), False, False, tree))
+                if "composed1k" in args.variants:
+                    cases.append((f"composed1k @ {rev}", HIL_1K, False, False, tree))
         results: dict[str, list[dict]] = {c[0]: [] for c in cases}
         domain = 170  # 170..184: no test file uses them
         print(f"realtime riser-hil, {args.seconds:g} s per run, {args.repeats} runs per variant, interleaved "

@@ -17,10 +17,9 @@ from pathlib import Path
 from collections.abc import Sequence
 from typing import Any, NoReturn, Optional, TextIO
 
-from ..faults import read_file
 from ..params import Params, load_params, merge
-from ..plant.exact import INTEGRATORS
 from ..tables import registry
+from ..tables.descriptors import BY_NAME
 
 EXIT_BAD_INPUT = 2
 EXIT_DIVERGED = 3
@@ -220,7 +219,7 @@ def add_scenario_args(p: argparse.ArgumentParser, with_controller: bool, hil: bo
     p.add_argument("--duration", type=float, required=True, help="simulated time [s]")
     p.add_argument("--segments", type=int, help="number of FD segments N" + _param_default("grid.segments"))
     p.add_argument("--dt", type=float, help="FD time step [s]" + _param_default("grid.dt"))
-    p.add_argument("--integrator", choices=INTEGRATORS, help="grid.integrator: fd (central differences every dt, "
+    p.add_argument("--integrator", choices=BY_NAME["grid.integrator"].choices, help="grid.integrator: fd (central differences every dt, "
                    "the reference) or exact (one transition per control period; needs a period > 0)"
                    + _param_default("grid.integrator"))
     add_params_arg(p)
@@ -247,6 +246,8 @@ def resolve_params(args: argparse.Namespace, default_files: Sequence[str] = ()) 
         value = getattr(args, attr, None)
         if value is not None:
             flags[key] = value
+    from ..faults import read_file  # here: a launcher without a faults file need not import the kernels (numba)
+
     faults = getattr(args, "faults", None)
     if faults is not None:
         read_file(faults)  # a bad faults file is one line before anything runs
