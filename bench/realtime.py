@@ -14,7 +14,9 @@ Variants:
   live          + --live (the Foxglove bridge, no client);
   client        + --live and Foxglove's npm client subscribed to every channel (needs `make js-deps`);
   composed1k    --composed, adaptive_inverse_sd at 1 kHz;
-  client1k      composed1k + --live and the client.
+  live1k        composed1k + --live (no client);
+  client1k      composed1k + --live and the client on every channel;
+  layout1k      composed1k + --live and the client on the topics of the shipped layout (bags/foxglove_layout.json).
 `--before REV --after REV` adds `base` (and `composed1k` when it is among the variants) at two revisions of this
 repository, each from its own git worktree (PYTHONPATH points at it; the venv is this checkout's): a change's
 before/after figures in one sitting, e.g. `--before a684f3f^ --after a684f3f` for signed commands.
@@ -36,14 +38,29 @@ sys.path.insert(0, str(REPO / "bench"))
 from live import CLIENT, wait_url  # noqa: E402
 
 HIL_1K = ("--composed", "--controller", "adaptive_inverse_sd", "--control-period", "0.001")
-VARIANTS: dict[str, tuple[tuple[str, ...], bool, bool]] = {  # name: (riser-hil arguments, --live, client)
-    "base": ((), False, False),
-    "sensors": (("--params", "thruster.yaml", "sensors.yaml"), False, False),
-    "live": ((), True, False),
-    "client": ((), True, True),
-    "composed1k": (HIL_1K, False, False),
-    "client1k": (HIL_1K, True, True),
+# name: (riser-hil arguments, --live, client: "" none, "all" every channel, "layout" the shipped layout's topics)
+VARIANTS: dict[str, tuple[tuple[str, ...], bool, str]] = {
+    "base": ((), False, ""),
+    "sensors": (("--params", "thruster.yaml", "sensors.yaml"), False, ""),
+    "live": ((), True, ""),
+    "client": ((), True, "all"),
+    "composed1k": (HIL_1K, False, ""),
+    "live1k": (HIL_1K, True, ""),
+    "client1k": (HIL_1K, True, "all"),
+    "layout1k": (HIL_1K, True, "layout"),
 }
+LAYOUT = REPO / "bags" / "foxglove_layout.json"
+
+
+def layout_topics() -> list[str]:
+    """The topics the shipped Foxglove layout's panels read (message paths, 3-D topics, log and diagnostics)."""
+    topics: set[str] = set()
+    for config in json.loads(LAYOUT.read_text())["configById"].values():
+        topics.update(path["value"].split(".", 1)[0] for path in config.get("paths", []))
+        topics.update(config.get("topics", {}))
+        if "topicToRender" in config:
+            topics.add(config["topicToRender"])
+    return sorted(topics)
 PACKAGES = ("src", "riser_plant", "riser_controller", "riser_msgs_py")
 
 
@@ -67,7 +84,7 @@ def hil_module(tree: Path) -> str:
             else "riser_plant.hil")
 
 
-def run(out: Path, domain: int, seconds: float, args: tuple[str, ...], live: bool, client: bool,
+def run(out: Path, domain: int, seconds: float, args: tuple[str, ...], live: bool, client: str,
         tree: Path | None) -> dict:
     """One realtime riser-hil run: its summary's late samples and sensor-to-thrust p99."""
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -86,7 +103,8 @@ def run(out: Path, domain: int, seconds: float, args: tuple[str, ...], live: boo
             url = wait_url(out / "logs" / "live.log", hil)
             node_env = dict(env, NODE_PATH=str(REPO / ".venv" / "js" / "node_modules"))
             sink = open(out.parent / f"{out.name}.client.jsonl", "w")
-            viewer = subprocess.Popen([shutil.which("node") or "node", str(CLIENT), url, str(seconds + 30)],
+            which = [] if client == "all" else ["topics=" + ",".join(layout_topics())]
+            viewer = subprocess.Popen([shutil.which("node") or "node", str(CLIENT), url, str(seconds + 30), *which],
                                       env=node_env, stdout=sink, stderr=subprocess.DEVNULL)
             sink.close()
         status = hil.wait(timeout=seconds * 10 + 300)
@@ -125,14 +143,14 @@ def main() -> None:
     if any(VARIANTS[v][2] for v in args.variants) and not (REPO / ".venv" / "js" / "node_modules").is_dir():
         raise SystemExit("the npm client is not installed: run `make js-deps` first")
     with tempfile.TemporaryDirectory(prefix="bench_realtime_") as tmp:
-        cases: list[tuple[str, tuple[str, ...], bool, bool, Path | None]] = [
+        cases: list[tuple[str, tuple[str, ...], bool, str, Path | None]] = [
             (v, *VARIANTS[v], None) for v in args.variants]
         for tag, rev in (("before", args.before), ("after", args.after)):
             if rev is not None:
                 tree = worktree(rev, Path(tmp) / tag)
-                cases.append((f"base @ {rev}", (), False, False, tree))
+                cases.append((f"base @ {rev}", (), False, "", tree))
                 if "composed1k" in args.variants:
-                    cases.append((f"composed1k @ {rev}", HIL_1K, False, False, tree))
+                    cases.append((f"composed1k @ {rev}", HIL_1K, False, "", tree))
         results: dict[str, list[dict]] = {c[0]: [] for c in cases}
         domain = 170  # 170..184: no test file uses them
         print(f"realtime riser-hil, {args.seconds:g} s per run, {args.repeats} runs per variant, interleaved "

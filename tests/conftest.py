@@ -5,6 +5,9 @@ from __future__ import annotations
 import pytest
 
 from riser_core.params import load_params
+from riser_msgs_py.dds_profile import use_project_profile
+
+use_project_profile()  # the tests' own participants (probes) and every process they start discover as the nodes do
 
 
 # The files that take longest (measured: each 25-70 s of test time on a 2-core machine), started first so that

@@ -13,6 +13,8 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from riser_msgs_py.dds_profile import use_project_profile
+
 # Set by SIGINT/SIGTERM. rclpy's own handler shuts the context down inside the signal, that is between any two
 # bytecodes of whatever callback is running, which then fails on a dead context ("publisher's context is
 # invalid"). Ours only asks the node's loop to stop: the loop returns, the node is destroyed (its timers and
@@ -227,6 +229,7 @@ def init_or_exit(args=None, prog: str = "", **init_kwargs) -> None:
     ours = "signal_handler_options" not in init_kwargs
     if ours:
         init_kwargs["signal_handler_options"] = SignalHandlerOptions.NO
+    use_project_profile()  # quick discovery among many participants (dds_profile.py), unless a profile is set
     try:
         rclpy.init(args=args, **init_kwargs)
     except RCLError as exc:

@@ -7,10 +7,12 @@
 
 Every topic the graph has (found every `discovery_period` s, /rosout and /diagnostics included) becomes one
 Foxglove channel with its ros2msg schema (the ROS 2 Jazzy definition from rosbags' type store) and cdr
-encoding; while a client subscribes to a channel (and always for /clock) the node subscribes to its topic raw
-(rclpy `raw=True`) and forwards the serialized bytes as they came: nothing is deserialised or serialised
-again on the way, and a topic nobody watches is not even delivered to this process. /clock is also the server time (the plant's simulation time), and
-the run's parameter file is served read-only (Foxglove's Parameters panel shows it; a set is refused).
+encoding; while a client subscribes to a channel (and always for the server time's topic) the node subscribes
+to its topic raw (rclpy `raw=True`) and forwards the serialized bytes as they came: nothing is deserialised or
+serialised again on the way, and a topic nobody watches is not even delivered to this process. The server time
+is the plant's simulation time, read from /riser/plant/state (the output rate) where the graph has it, else
+from /clock (every sample); the run's parameter file is served read-only (Foxglove's Parameters panel shows
+it; a set is refused).
 
 It must never disturb the rig, so the subscription callback does three cheap things and returns: decimate
 (at most `max_rate_hz` messages a second per topic, `rates` overrides per topic, 0 = all), skip topics no
@@ -58,7 +60,8 @@ def parse_rates(entries: Sequence[str]) -> dict[str, float]:
 
 
 def clock_ns(cdr: bytes) -> Optional[int]:
-    """The time of a serialized rosgraph_msgs/Clock (CDR: 4-byte encapsulation, int32 sec, uint32 nanosec)."""
+    """The time of a serialized rosgraph_msgs/Clock, or the header stamp of a serialized stamped message (CDR:
+    4-byte encapsulation, then int32 sec, uint32 nanosec: a Clock's first field and a Header's)."""
     if len(cdr) < 12:
         return None
     sec, nsec = struct.unpack_from("<iI" if cdr[1] == 1 else ">iI", cdr, 4)
@@ -272,17 +275,24 @@ def make_node():
                 self.wiring[topic] = (cls, qos)
             self.follow_clients()
 
+        def time_topic(self) -> str:
+            """Where the server time comes from: the plant's state (its simulation time at the output rate) where
+            the graph has it, else /clock (every sample: 1,000 messages a second into this process at 1 kHz)."""
+            return c.PLANT_STATE if c.PLANT_STATE in self.bridge.forwards else c.CLOCK
+
         def follow_clients(self) -> None:
-            """A ROS subscription only for the channels a client subscribes to (and /clock, the server time): a
+            """A ROS subscription only for the channels a client subscribes to (and the server time's topic): a
             topic nobody watches costs the rig nothing, not even its delivery to this process."""
             offer = self.bridge.offer
+            time_topic = self.time_topic()
             for topic, fw in self.bridge.forwards.items():
-                wanted = topic == c.CLOCK or fw.channel.has_sinks()  # type: ignore[attr-defined]
+                wanted = topic == time_topic or fw.channel.has_sinks()  # type: ignore[attr-defined]
                 if wanted and topic not in self.subs:
                     cls, qos = self.wiring[topic]
-                    if topic == c.CLOCK:
+                    if topic in (c.CLOCK, c.PLANT_STATE):
                         def on_message(data: bytes, fw=fw, offer=offer) -> None:
-                            self.server_time(data)
+                            if fw.topic == self.time_topic():
+                                self.server_time(data)
                             offer(fw, data)
                     else:
                         def on_message(data: bytes, fw=fw, offer=offer) -> None:
@@ -292,7 +302,8 @@ def make_node():
                     self.destroy_subscription(self.subs.pop(topic))  # type: ignore[arg-type]
 
         def server_time(self, data: bytes) -> None:
-            """The plant's /clock as the server time, at most 50 times a second of wall time."""
+            """The plant's simulation time (a Clock's time or a stamped message's header stamp: the same first
+            eight bytes after the encapsulation) as the server time, at most 50 times a second of wall time."""
             now = time.monotonic_ns()
             if now - self.last_time_ns >= 20_000_000:
                 t = clock_ns(data)

@@ -337,6 +337,10 @@ def test_reference_bag(tmp_path):
     assert rosbag2.stamp_ns(first) == 0 and dict(zip(first.name, first.position))["p_tip"] == pytest.approx(12 * math.sin(1), abs=1e-12)
     assert "controller: adaptive_inverse_sd" in bag.params_file.read_text()
     layout = (REPO / "bags" / "foxglove_layout.json").read_text()
-    for path in ("/riser/plant/state.position[0]", "/riser/command.wrench.force.x", "/riser/thrust.wrench.force.x",
-                 "/riser/profile"):
+    from riser_msgs_py.monitoring import CONTROLLER_STATE_FIELDS, PLANT_STATE_FIELDS
+
+    # the layout's plots index the JointState arrays: p_tip and tau of the plant's state, gamma of the controller's
+    plant, ctrl = PLANT_STATE_FIELDS.index, CONTROLLER_STATE_FIELDS.index
+    for path in (f"/riser/plant/state.position[{plant('p_tip')}]", f"/riser/controller/state.position[{ctrl('gamma')}]",
+                 f"/riser/plant/state.position[{plant('tau')}]", "/riser/profile"):
         assert path in layout

@@ -19,6 +19,7 @@ import pytest
 import yaml
 
 from bag_helpers import VENV_BIN, ros_env
+from riser_msgs_py import contract as c
 from riser_plant import rosbag2
 from riser_plant.live_node import READY, clock_ns, flat_parameters, listening_url, parse_rates
 
@@ -251,3 +252,7 @@ def test_the_shipped_layout_reads_topics_the_live_socket_and_the_bags_have(live_
     channels = {c["topic"] for c in of_kind(live_run["lines"], "channel")}
     assert "/riser/profile" in wanted and wanted <= channels, wanted - channels
     assert wanted - {"/rosout"} <= set(live_run["bag"].topics), wanted - set(live_run["bag"].topics)
+    # only topics at the output or report rate: a browser on this layout takes no per-sample topic out of the
+    # rig (at 1 kHz each one is 1,000 deliveries a second into the bridge)
+    per_sample = {*c.SENSOR_TOPICS, c.COMMAND, c.THRUST, c.CLOCK}
+    assert not wanted & per_sample, wanted & per_sample

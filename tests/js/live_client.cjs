@@ -3,10 +3,11 @@
 // @foxglove/rosmsg2-serialization against the schema the server advertised (parsed by @foxglove/rosmsg).
 // It also asks for the parameters, tries to change one (the server is read-only) and keeps the server times.
 //
-//   node live_client.cjs URL SECONDS [stall] > lines.jsonl
+//   node live_client.cjs URL SECONDS [stall | topics=/a,/b,...] > lines.jsonl
 //
 // With `stall` it subscribes to everything and then stops reading its socket (a client that does not keep up,
-// or whose network went away): the server must drop its frames, never wait for it.
+// or whose network went away): the server must drop its frames, never wait for it. With `topics=...` it
+// subscribes only to those channels (what a layout's panels would ask for).
 // Prints one JSON object a line: {"kind":"serverInfo"|"channel"|"message"|"time"|"parameters"|"end", ...}.
 // Ends after SECONDS of wall time, or with status 1 if the connection fails or closes early.
 "use strict";
@@ -17,6 +18,7 @@ const { parse } = require("@foxglove/rosmsg");
 const WebSocket = require("ws");
 
 const [url, seconds, mode] = [process.argv[2], Number(process.argv[3] || "5"), process.argv[4] || ""];
+const only = mode.startsWith("topics=") ? new Set(mode.slice("topics=".length).split(",")) : null;
 
 function plain(value) {
   // typed arrays -> arrays, bigint -> string: JSON for the test to compare with the bag
@@ -53,6 +55,7 @@ client.on("serverInfo", (info) => {
 });
 client.on("advertise", (list) => {
   for (const ch of list) {
+    if (only && !only.has(ch.topic)) continue;
     out({ kind: "channel", topic: ch.topic, encoding: ch.encoding, schemaName: ch.schemaName,
           schemaEncoding: ch.schemaEncoding, schema: ch.schema });
     let reader = null;

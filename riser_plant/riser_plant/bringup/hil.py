@@ -119,13 +119,27 @@ def run_hil(args: argparse.Namespace) -> int:
         return _run_graph(args, params, out, param_file)
 
 
+def unpublished_topics(args: argparse.Namespace, params: dict) -> tuple[str, ...]:
+    """Contract topics this run's own nodes will not publish, so the recorder does not wait for them: the
+    estimated profile without a Kalman estimator (a controller started elsewhere may publish it: kept)."""
+    from riser_core.control.estimator import estimator_name
+    from riser_msgs_py import contract as c
+
+    if "controller" in (args.external or []):
+        return ()
+    kalman = estimator_name(params, str(params["control.controller"])) == "kalman"
+    return () if kalman else (c.ESTIMATE_PROFILE,)
+
+
 def _run_graph(args: argparse.Namespace, params: dict, out: Path, param_file: Path) -> int:
     """Start the nodes (and the recorder), follow the run, stop every child, write and report the results."""
     import rclpy
     from rclpy.node import Node
 
+    from riser_msgs_py.dds_profile import use_project_profile
     from riser_msgs_py.node_utils import make_executor
 
+    use_project_profile()  # this launcher's participant and every child's (they inherit the environment)
     env = ros_env()
     # this launcher's participant and monitor first, the nodes after: DDS discovery is fast when the newcomer
     # finds the others already there, and 2-3 s slower when two participants start at the same moment
@@ -144,7 +158,8 @@ def _run_graph(args: argparse.Namespace, params: dict, out: Path, param_file: Pa
             if args.record is not None:
                 from riser_plant.bringup.recording import start_recorder
 
-                recorder = start_recorder(args.record, out / "logs", env, params_file=param_file)
+                recorder = start_recorder(args.record, out / "logs", env, params_file=param_file,
+                                          exclude=unpublished_topics(args, params))
             live = start_live(args, out / "logs", env, param_file)
             status = follow_run(executor, mon, children, args, wall_limit(args, params), flag, out)
             wall = time.monotonic() - t0
