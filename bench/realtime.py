@@ -2,6 +2,7 @@
 
     .venv/bin/python bench/realtime.py [--seconds 60] [--repeats 2] [--variants base sensors ...]
                                         [--before REV] [--after REV]
+    make bench-live     # the live view's cases: base live client composed1k client1k layout1k, 30 s runs
 
 Every variant is riser-hil in realtime at a real-time factor of 1 with its defaults (adaptive_inverse_hil at
 100 Hz, thruster.yaml) plus what the variant adds; the variants run A B C A B C ... so that the load of the
@@ -31,11 +32,12 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "bench"))
-from live import CLIENT, wait_url  # noqa: E402
+CLIENT = REPO / "tests" / "js" / "live_client.cjs"  # Foxglove's npm client (tests/js; `make js-deps`)
+from riser_plant.live_node import listening_url  # noqa: E402
 
 HIL_1K = ("--composed", "--controller", "adaptive_inverse_sd", "--control-period", "0.001")
 # name: (riser-hil arguments, --live, client: "" none, "all" every channel, "layout" the shipped layout's topics)
@@ -76,6 +78,18 @@ def worktree(rev: str, into: Path) -> Path:
 
 def pythonpath(tree: Path) -> str:
     return os.pathsep.join(str(tree / p) for p in PACKAGES)
+
+
+def wait_url(log: Path, proc: subprocess.Popen, timeout: float = 120.0) -> str:
+    """The bridge's ws:// address once its log says it listens (riser-hil --live 0 takes any free port)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if (url := listening_url(log)) is not None:
+            return url
+        if proc.poll() is not None:
+            raise SystemExit(f"riser-hil ended before the bridge listened (status {proc.returncode})")
+        time.sleep(0.05)
+    raise SystemExit(f"no listening line in {log} after {timeout} s")
 
 
 def hil_module(tree: Path) -> str:
@@ -130,14 +144,14 @@ def line(label: str, r: dict, load: float | None = None) -> str:
             f"sensor-to-thrust p99 {r['p99_ms']:7.3f} ms{tail}")
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--seconds", type=float, default=60.0, help="simulated (= wall) seconds per run")
     p.add_argument("--repeats", type=int, default=2, help="runs of each variant")
     p.add_argument("--variants", nargs="+", default=["base", "sensors", "live", "client"], choices=sorted(VARIANTS))
     p.add_argument("--before", metavar="REV", help="also run base (and composed1k) at this revision (with --after)")
     p.add_argument("--after", metavar="REV", help="also run base (and composed1k) at this revision (with --before)")
-    args = p.parse_args()
+    args = p.parse_args(argv)
     if (args.before is None) != (args.after is None):
         p.error("--before and --after go together")
     if any(VARIANTS[v][2] for v in args.variants) and not (REPO / ".venv" / "js" / "node_modules").is_dir():

@@ -64,6 +64,10 @@ def test_hil_record_has_every_message(hil_run):
     assert [state[t]["p_tip"] for t in trace["t"]] == list(trace["p_tip"])
     assert (bag.params_file is not None and bag.custom_data.get("riser_params") == rosbag2.PARAMS_FILE
             and bag.params_file.read_text() == (out / "params.yaml").read_text())
+    # riser-hil told its recorder which contract topics this run's nodes do not publish (no estimator: no
+    # estimated profile), so it waited for none of them before letting the plant start
+    log = (out / "logs" / "recorder.log").read_text()
+    assert "no publisher yet" not in log, log
 
 
 def test_independent_reader_reads_the_hil_bag_message_for_message(hil_run):
