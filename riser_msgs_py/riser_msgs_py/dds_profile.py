@@ -4,8 +4,9 @@ With `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST` (every test and riser-hil's own a
 participant only to the localhost ports of participant ids 0-3, and again every 3 s. A riser-hil graph has more
 participants than that (launcher, plant, actuator, controller, recorder, live view, a test's probe), and they
 start at the same moment: measured on a 2-core machine, an old participant and three newcomers started
-together took 1.7-2.3 s to match in a third of the trials and more than 10 s in another third (15 trials);
-with this profile (32 peer ports, an announcement every 0.25 s) all 15 matched within 0.14 s.
+together (five trials, 15 newcomers): with Fast DDS's defaults 2 matched only after 1.7-1.8 s and 5 not within
+10 s; with 32 peer ports alone 5 still took 1.7-2.3 s; with this profile (32 peer ports, an announcement every
+0.25 s) all 15 matched within 0.14 s.
 
 `use_project_profile()` points Fast DDS at `fastdds_profile.xml` before the first participant is created, unless
 the environment already names a profile (FASTRTPS_DEFAULT_PROFILES_FILE or FASTDDS_DEFAULT_PROFILES_FILE: a
