@@ -32,12 +32,11 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 CLIENT = REPO / "tests" / "js" / "live_client.cjs"  # Foxglove's npm client (tests/js; `make js-deps`)
-from riser_plant.live_node import listening_url  # noqa: E402
+from riser_plant.live_node import LiveProcess, layout_topics  # noqa: E402
 
 HIL_1K = ("--composed", "--controller", "adaptive_inverse_sd", "--control-period", "0.001")
 # name: (riser-hil arguments, --live, client: "" none, "all" every channel, "layout" the shipped layout's topics)
@@ -52,17 +51,6 @@ VARIANTS: dict[str, tuple[tuple[str, ...], bool, str]] = {
     "layout1k": (HIL_1K, True, "layout"),
 }
 LAYOUT = REPO / "bags" / "foxglove_layout.json"
-
-
-def layout_topics() -> list[str]:
-    """The topics the shipped Foxglove layout's panels read (message paths, 3-D topics, log and diagnostics)."""
-    topics: set[str] = set()
-    for config in json.loads(LAYOUT.read_text())["configById"].values():
-        topics.update(path["value"].split(".", 1)[0] for path in config.get("paths", []))
-        topics.update(config.get("topics", {}))
-        if "topicToRender" in config:
-            topics.add(config["topicToRender"])
-    return sorted(topics)
 PACKAGES = ("src", "riser_plant", "riser_controller", "riser_msgs_py")
 
 
@@ -78,18 +66,6 @@ def worktree(rev: str, into: Path) -> Path:
 
 def pythonpath(tree: Path) -> str:
     return os.pathsep.join(str(tree / p) for p in PACKAGES)
-
-
-def wait_url(log: Path, proc: subprocess.Popen, timeout: float = 120.0) -> str:
-    """The bridge's ws:// address once its log says it listens (riser-hil --live 0 takes any free port)."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if (url := listening_url(log)) is not None:
-            return url
-        if proc.poll() is not None:
-            raise SystemExit(f"riser-hil ended before the bridge listened (status {proc.returncode})")
-        time.sleep(0.05)
-    raise SystemExit(f"no listening line in {log} after {timeout} s")
 
 
 def hil_module(tree: Path) -> str:
@@ -114,10 +90,12 @@ def run(out: Path, domain: int, seconds: float, args: tuple[str, ...], live: boo
     viewer = None
     try:
         if client:
-            url = wait_url(out / "logs" / "live.log", hil)
+            url = LiveProcess(hil, out / "logs" / "live.log").url(timeout=120.0)  # riser-hil's bridge, --live 0
+            if url is None:
+                raise SystemExit(f"riser-hil's bridge never listened (riser-hil status {hil.poll()})")
             node_env = dict(env, NODE_PATH=str(REPO / ".venv" / "js" / "node_modules"))
             sink = open(out.parent / f"{out.name}.client.jsonl", "w")
-            which = [] if client == "all" else ["topics=" + ",".join(layout_topics())]
+            which = [] if client == "all" else ["topics=" + ",".join(sorted(layout_topics(json.loads(LAYOUT.read_text()))))]
             viewer = subprocess.Popen([shutil.which("node") or "node", str(CLIENT), url, str(seconds + 30), *which],
                                       env=node_env, stdout=sink, stderr=subprocess.DEVNULL)
             sink.close()

@@ -221,6 +221,7 @@ def make_node():
             self.wiring: dict[str, tuple] = {}  # topic -> (message class, QoS) of its subscription
             self.skipped: set[str] = set()
             self.last_time_ns = 0
+            self.time_source = c.CLOCK  # the topic the server time is read from (time_topic, per follow_clients)
             try:
                 self.server = foxglove.start_server(
                     name="riser-live", host=self.host, port=self.port,
@@ -284,14 +285,14 @@ def make_node():
             """A ROS subscription only for the channels a client subscribes to (and the server time's topic): a
             topic nobody watches costs the rig nothing, not even its delivery to this process."""
             offer = self.bridge.offer
-            time_topic = self.time_topic()
+            time_topic = self.time_source = self.time_topic()
             for topic, fw in self.bridge.forwards.items():
                 wanted = topic == time_topic or fw.channel.has_sinks()  # type: ignore[attr-defined]
                 if wanted and topic not in self.subs:
                     cls, qos = self.wiring[topic]
                     if topic in (c.CLOCK, c.PLANT_STATE):
                         def on_message(data: bytes, fw=fw, offer=offer) -> None:
-                            if fw.topic == self.time_topic():
+                            if fw.topic == self.time_source:
                                 self.server_time(data)
                             offer(fw, data)
                     else:
@@ -348,6 +349,18 @@ def add_live_args(parser: argparse.ArgumentParser) -> None:
                              "0: any free port; docs/live_view.md)")
     parser.add_argument("--live-host", default=DEFAULT_HOST, metavar="HOST",
                         help=f"address --live binds to (default {DEFAULT_HOST}; 0.0.0.0: every interface)")
+
+
+def layout_topics(layout: dict) -> set[str]:
+    """Every topic a Foxglove layout (its parsed JSON) reads: message paths, 3-D topics, log and diagnostics panels."""
+    topics: set[str] = set()
+    for config in layout["configById"].values():
+        for path in config.get("paths", []):
+            topics.add(path["value"].split(".", 1)[0])
+        topics.update(config.get("topics", {}))
+        if "topicToRender" in config:
+            topics.add(config["topicToRender"])
+    return topics
 
 
 def listening_url(log: Path) -> Optional[str]:

@@ -19,15 +19,13 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 
-# (controller, control period [s], further settings) that reach every law of the registry through both drivers,
-# and the Kalman estimator with the sensor models on (sensors.yaml's settings: its per-sample update and the
-# fused loops' estimator path are kernels of their own, which a first run with sensors.yaml would compile)
+# (controller, control period [s], parameter files) that reach every law of the registry through both drivers,
+# and the Kalman estimator with the sensor models on (sensors.yaml: its per-sample update and the fused loops'
+# estimator path are kernels of their own, which a first run with sensors.yaml would compile)
 CASES: tuple[tuple[str, float, tuple[str, ...]], ...] = (
     ("adaptive_inverse", 0.0, ()), ("adaptive_inverse_sd", 0.001, ()), ("he2011", 0.01, ()),
     ("anti_saturation", 0.001, ()), ("none", 0.0, ()), ("adaptive_inverse_hil", 0.01, ()),
-    ("adaptive_inverse_hil", 0.01, ("adaptive_inverse_hil.estimator=kalman", "sensors.enabled=true",
-                                    "sensors.displacement.std=0.01", "sensors.displacement.period=0.05",
-                                    "sensors.displacement.latency=0.02")))
+    ("adaptive_inverse_hil", 0.01, ("sensors.yaml",)))
 GROUPS = ("fd", "exact")
 
 
@@ -39,11 +37,11 @@ def compile_group(integrator: str) -> tuple[str, float]:
     from .runs.simulation import Scenario, run
 
     t0 = time.monotonic()
-    for name, period, extra in CASES:
+    for name, period, files in CASES:
         if integrator == "exact" and period == 0.0:
             continue  # the exact integrator needs a sampled controller
-        params = load_params(sets=[f"control.controller={name}", f"control.period={period}",
-                                   f"grid.integrator={integrator}", "output.period=0.01", *extra])
+        params = load_params(files, sets=[f"control.controller={name}", f"control.period={period}",
+                                          f"grid.integrator={integrator}", "output.period=0.01"])
         sc = Scenario(params, 0.02)
         run(sc)
         sc.plant.warm_up()

@@ -21,7 +21,7 @@ import yaml
 from bag_helpers import VENV_BIN, ros_env
 from riser_msgs_py import contract as c
 from riser_plant import rosbag2
-from riser_plant.live_node import READY, clock_ns, flat_parameters, listening_url, parse_rates
+from riser_plant.live_node import READY, clock_ns, flat_parameters, layout_topics, listening_url, parse_rates
 
 REPO = Path(__file__).resolve().parents[2]
 JS = REPO / "tests" / "js"
@@ -230,18 +230,6 @@ def test_small_pieces():
     Clock, Time = ts.types["rosgraph_msgs/msg/Clock"], ts.types["builtin_interfaces/msg/Time"]
     data = bytes(ts.serialize_cdr(Clock(clock=Time(sec=12, nanosec=345_000_000)), "rosgraph_msgs/msg/Clock"))
     assert clock_ns(data) == 12_345_000_000 and clock_ns(b"\x00\x01") is None
-
-
-def layout_topics(layout: dict) -> set[str]:
-    """Every topic the shipped Foxglove layout reads (message paths, 3-D topics, log and diagnostics panels)."""
-    topics: set[str] = set()
-    for config in layout["configById"].values():
-        for path in config.get("paths", []):
-            topics.add(path["value"].split(".", 1)[0])
-        topics.update(config.get("topics", {}))
-        if "topicToRender" in config:
-            topics.add(config["topicToRender"])
-    return topics
 
 
 def test_the_shipped_layout_reads_topics_the_live_socket_and_the_bags_have(live_run):
