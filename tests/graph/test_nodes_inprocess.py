@@ -86,6 +86,29 @@ def test_actuator_node_applies_the_core_backlash_and_resets_on_stop(context, tmp
         node.destroy_node()
 
 
+def test_realtime_plant_ignores_a_thrust_stamped_beyond_the_thrust_timeout(context):
+    """A thrust held up in the middleware or the executor (seen on a loaded machine: the report of t = 0.29 s
+    arriving at t = 3.08 s) is not the thruster's present output: it is neither applied nor a sign of life."""
+    from riser_msgs_py import convert as cv
+    from riser_plant.plant_node import PlantNode
+
+    node = PlantNode("plant_under_test", context=context, parameter_overrides=_overrides(
+        hil__mode="realtime", hil__thrust_timeout=1.0, control__period=0.01))
+    try:
+        node.started = node.pacing = True
+        node.k = 308  # t = 3.08 s
+        node.last_thrust_wall, node.lost_since, node.tau = 0.0, 2.0, 0.0  # lost: zero thrust held
+        node.on_thrust(cv.wrench_msg(-2.3e5, 290_000_000))  # 2.79 s behind: stale
+        assert node.latest_thrust is None and node.lost_since == 2.0 and node.last_thrust_wall == 0.0
+        assert node.stale == 1 and node.diag.counters["stale_thrust"] == 1
+        node.on_thrust(cv.wrench_msg(-1.0e5, 2_090_000_000))  # 0.99 s behind: within the timeout, taken
+        assert node.latest_thrust == (2_090_000_000, -1.0e5) and node.lost_since is None and node.stale == 1
+        node.on_thrust(cv.wrench_msg(0.0, 3_070_000_000))  # the watchdog's zero, stamped by the plant's clock
+        assert node.latest_thrust == (3_070_000_000, 0.0)
+    finally:
+        node.destroy_node()
+
+
 @pytest.mark.parametrize("module,args,needle", [
     ("riser_plant.drivers.backlash_actuator", ["-p", "backlash.B:=-1.0"], "backlash: varrho must be > 0 and B >= 0"),
     ("riser_plant.drivers.backlash_actuator", ["-p", "hil.watchdog_timeout:=0.0"], "hil.watchdog_timeout must be > 0"),
