@@ -9,7 +9,7 @@ RESULTS ?= results
 # or the suite starts (some environments set this variable)
 unexport PYTHONDONTWRITEBYTECODE
 
-.PHONY: demo test lint docs js-deps mutants venv kernels bench bench-auth bench-hil bench-live bench-bags bench-thruster bench-sensors bench-modbus bench-exact bench-sweep bench-cpu bench-cpu-profile sweep-demo soak clean
+.PHONY: demo test lint docs js-deps collect mutants venv kernels bench bench-auth bench-hil bench-live bench-bags bench-thruster bench-sensors bench-modbus bench-exact bench-sweep bench-cpu bench-cpu-profile sweep-demo soak clean
 
 venv: $(STAMP)
 
@@ -19,7 +19,7 @@ $(STAMP): requirements.lock pyproject.toml $(foreach p,$(ROS_PKGS),$(p)/setup.py
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "make: $(PYTHON) not found; set PYTHON=/path/to/python3.11" >&2; exit 1; }
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet "pip==26.3"
-	$(BIN)/python -m pip install --quiet -r requirements.lock
+	$(BIN)/python -m pip install --quiet --no-compile -r requirements.lock
 	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation -e . $(foreach p,$(ROS_PKGS),-e $(p))
 	touch $(STAMP)
 
@@ -34,6 +34,13 @@ $(JS_DEPS): tests/js/package.json tests/js/package-lock.json $(STAMP)
 	cp tests/js/package-lock.json $(JS_DEPS)
 
 js-deps: $(JS_DEPS)
+
+# the suite collected once during the set-up: pytest writes every test module's assertion-rewritten bytecode
+# (and Python that of the modules they import: the install skips byte-compiling, 48 -> 20 s, and only what is
+# imported is compiled, once), which each of the suite's five pytest processes would otherwise redo (6.2 s
+# of CPU per process to collect, 2.8 s from the cache)
+collect: $(STAMP)
+	$(BIN)/python -m pytest --collect-only -q > $(VENV)/collect.log || { cat $(VENV)/collect.log; exit 1; }
 
 # the numba kernels compiled once into their on-disk cache, again only when a source of the core changed
 KERNELS := $(VENV)/.kernels
@@ -81,7 +88,7 @@ lint: $(STAMP)
 # (pyproject: timeout); the 15 slowest are listed.
 PYTEST_WORKERS ?= 4
 test:
-	$(MAKE) --no-print-directory -j4 -O lint docs kernels js-deps
+	$(MAKE) --no-print-directory -j4 -O lint docs kernels js-deps collect
 	$(BIN)/python -m pytest -q -n $(PYTEST_WORKERS) --dist loadfile --durations=15 -m "not timing"
 	$(BIN)/python -m pytest -q -m timing
 
@@ -162,7 +169,7 @@ $(DOCS_STAMP): docs/requirements.lock
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "make: $(PYTHON) not found; set PYTHON=/path/to/python3.11" >&2; exit 1; }
 	test -x $(DOCS_VENV)/bin/python || $(PYTHON) -m venv $(DOCS_VENV)
 	$(DOCS_VENV)/bin/python -m pip install --quiet "pip==26.3"
-	$(DOCS_VENV)/bin/python -m pip install --quiet -r docs/requirements.lock
+	$(DOCS_VENV)/bin/python -m pip install --quiet --no-compile -r docs/requirements.lock
 	touch $(DOCS_STAMP)
 
 docs: $(STAMP) $(DOCS_STAMP)

@@ -4,9 +4,11 @@ suite's own time and counts, and the slowest tests.
     python bench/suite.py                    # 5 runs on a quiet machine
     python bench/suite.py --runs 2 --busy    # 2 runs with one core kept busy by an unrelated process
     python bench/suite.py --keep             # keep the clones (default: removed after each run)
+    python bench/suite.py --runs 7 --busy-last 2 --rev HEAD   # the proof: 5 quiet, then 2 busy, of one commit
 
-Each run clones HEAD into a new temporary folder (committed work only, as CI sees it), so the venv is built
-from the lock every time, exactly as `.ci/run` does. `--busy` starts `python -c "while True: pass"` for the
+Each run clones the repository into a new temporary folder and checks out --rev (default HEAD, resolved to its
+commit once at the start, so commits made while the runs go on do not change what is measured): committed work
+only, as CI sees it; the venv is built from the lock every time, exactly as `.ci/run` does. `--busy` starts `python -c "while True: pass"` for the
 duration of each run and stops it afterwards. The output ends with a Markdown table (one row a run) and the
 15 slowest tests of every run, as `make test` prints them (`--durations=15`).
 """
@@ -40,16 +42,26 @@ class Run:
     log: Path | None = None
 
 
-def clone(dest: Path) -> None:
+def clone(dest: Path, commit: str) -> None:
     subprocess.run(["git", "clone", "--quiet", str(REPO), str(dest)], check=True)
+    subprocess.run(["git", "-C", str(dest), "checkout", "--quiet", commit], check=True)
 
 
-def one_run(index: int, busy: bool, keep: bool, logs: Path) -> Run:
+def resolve(rev: str) -> str:
+    """The commit `rev` names in this repository, or SystemExit with git's message."""
+    res = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--verify", f"{rev}^{{commit}}"], capture_output=True,
+                         text=True)
+    if res.returncode != 0:
+        raise SystemExit(f"bench/suite.py: --rev {rev}: not a commit of {REPO} ({res.stderr.strip()})")
+    return res.stdout.strip()
+
+
+def one_run(index: int, busy: bool, keep: bool, logs: Path, commit: str) -> Run:
     run = Run(index, busy)
     work = Path(tempfile.mkdtemp(prefix=f"suite-run{index}-"))
     hog = None
     try:
-        clone(work / "repo")
+        clone(work / "repo", commit)
         if busy:
             hog = subprocess.Popen([sys.executable, "-c", "while True: pass"])
         run.log = logs / f"run{index}.log"
@@ -86,15 +98,22 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--runs", type=int, default=5, help="how many runs (default 5)")
     ap.add_argument("--busy", action="store_true", help="keep one core busy with an unrelated process during each run")
+    ap.add_argument("--busy-last", type=int, default=0, metavar="K",
+                    help="keep one core busy during the last K runs only (the proof: --runs 7 --busy-last 2)")
+    ap.add_argument("--rev", default="HEAD", help="the commit every run checks out (default HEAD, resolved at start)")
     ap.add_argument("--keep", action="store_true", help="keep each run's clone")
     ap.add_argument("--logs", type=Path, default=REPO / "results" / "suite", help="where each run's log goes")
     args = ap.parse_args(argv)
     if args.runs < 1:
         ap.error(f"--runs must be at least 1, got {args.runs}")
+    if not 0 <= args.busy_last <= args.runs:
+        ap.error(f"--busy-last must be between 0 and --runs ({args.runs}), got {args.busy_last}")
+    commit = resolve(args.rev)
+    print(f"{args.runs} runs of {commit[:12]} ({args.rev})", flush=True)
     args.logs.mkdir(parents=True, exist_ok=True)
     runs = []
     for i in range(1, args.runs + 1):
-        r = one_run(i, args.busy, args.keep, args.logs)
+        r = one_run(i, args.busy or i > args.runs - args.busy_last, args.keep, args.logs, commit)
         runs.append(r)
         print(f"run {i}: exit {r.status}, {r.wall_s:.0f} s wall, suite {r.suite_s:.0f} s, {r.counts}  (log {r.log})",
               flush=True)

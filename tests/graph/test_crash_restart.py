@@ -126,10 +126,15 @@ def test_diagnostics_from_every_node_about_once_a_second(crash_run):
 
 
 def test_watchdog_trip_is_an_error_and_the_plant_runs_on(crash_run):
-    reports = [(t, r) for t, r in crash_run["reports"] if t > crash_run["killed_wall"]]
+    killed = crash_run["killed_wall"]
+    reports = [(t, r) for t, r in crash_run["reports"] if t > killed]
     act = [r for _, r in reports if r["name"] == "backlash_actuator"]
     err = [r for r in act if r["level"] == 2]
-    assert err and "watchdog tripped" in err[0]["message"] and int(err[0]["values"]["watchdog_trips"]) == 1
+    # trips before the SIGKILL are the machine's (a stall of the whole VM over the 0.5 s watchdog timeout, seen
+    # under the suite's load, which can also fall between the last report and the kill); the kill adds one
+    before = max((int(r["values"].get("watchdog_trips", 0)) for t, r in crash_run["reports"]
+                  if t <= killed and r["name"] == "backlash_actuator"), default=0)
+    assert err and "watchdog tripped" in err[0]["message"] and int(err[0]["values"]["watchdog_trips"]) >= before + 1
     first_err = act.index(err[0])
     assert any(r["level"] == 0 and r["values"]["watchdog"] == "armed" for r in act[first_err:])  # released again
     plant = [int(r["values"]["samples"]) for _, r in reports if r["name"] == "plant"]

@@ -39,7 +39,6 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
-from scipy.linalg import cdf2rdf, eig, expm
 
 from .. import _cache  # noqa: F401  (stale-cache guard: must precede every @njit of the package)
 
@@ -154,6 +153,8 @@ class Modal:
 def modal(fo: Forcing) -> Modal:
     """Diagonalise A (real block form) and solve for the periodic response; refuse a model where either is
     numerically unsafe (an ill-conditioned modal basis, a forcing at a natural frequency of an undamped model)."""
+    from scipy.linalg import cdf2rdf, eig  # here: every plant node and riser-hil import this module (0.19 s)
+
     lam, vec = eig(fo.A)
     scale = float(np.max(np.abs(lam)))
     Lam, V = cdf2rdf(lam, vec)
@@ -180,6 +181,8 @@ def modal_transition(mo: Modal, h: float) -> tuple[np.ndarray, np.ndarray]:
     """(T as its three diagonals (3, 2N): sub, main, super; gamma (2N,)) over h seconds, from one matrix
     exponential of the augmented modal system [[Lambda, W B], [0, 0]] (Van Loan). Its T is exactly block
     diagonal: the Pade and squaring steps of expm keep the zero blocks zero (checked)."""
+    from scipy.linalg import expm
+
     n = mo.Lam.shape[0]
     Z = np.zeros((n + 1, n + 1))
     Z[:n, :n] = mo.Lam

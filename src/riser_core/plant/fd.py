@@ -137,12 +137,16 @@ def natural_frequencies(riser: Riser, grid: Grid, count: int = 5) -> np.ndarray:
 
 
 def omega_max(riser: Riser, grid: Grid) -> float:
-    """Largest angular frequency of the discrete model [rad/s]."""
-    from scipy.linalg import eigvals_banded
-
+    """Largest angular frequency of the discrete model [rad/s]: numpy's symmetric eigensolver on the dense
+    M^-1/2 K M^-1/2 (every plant checks its stability at start-up; importing scipy.linalg for it cost each
+    node process 0.3 s of CPU, the dense matrix at N = 20 a few microseconds)."""
+    bands = _stiffness_bands(riser, grid)
     N = grid.N
-    lam = eigvals_banded(_stiffness_bands(riser, grid), lower=True, select="i", select_range=(N - 1, N - 1))
-    return float(np.sqrt(lam[-1]))
+    dense = np.diag(bands[0])
+    for k in (1, 2):
+        off = np.diag(bands[k, : N - k], -k)
+        dense += off + off.T
+    return float(np.sqrt(np.linalg.eigvalsh(dense)[-1]))
 
 
 def stable_dt_limit(riser: Riser, grid: Grid) -> float:
