@@ -21,7 +21,8 @@ The actuator seam. A real thruster driver replaces `backlash_actuator` by implem
     delivered [N] (measured or estimated by the driver); header.stamp = the stamp of the command it applies
     (or, from the watchdog, the driver's current time); header.frame_id = "vessel". All other fields 0.
   * publish one THRUST per COMMAND received, as soon as possible. In lockstep the plant waits for it.
-  * if no COMMAND arrives within its watchdog timeout: command zero thrust, publish THRUST with
+  * in realtime (hil.mode; a graph with hardware in it is always realtime), if no COMMAND arrives within its
+    watchdog timeout: command zero thrust, publish THRUST with
     force.x = 0 and warn. Re-sent commands (same stamp) are answered again without being re-applied; older
     stamps too.
   * a NaN/inf gamma is refused: not applied, answered with the thrust in force (so a lockstep plant is not

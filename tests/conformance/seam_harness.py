@@ -8,7 +8,8 @@ third-party driver named by two environment variables:
                                                                        the suite's ROS parameter file)
     RISER_SEAM_NODE=my_driver                                          its node name (lifecycle services)
 
-The suite's parameters: paper.yaml with hil.watchdog_timeout = WATCHDOG, hil.autostart = false (the suite
+The suite's parameters: paper.yaml with hil.mode = realtime (a driver's watchdog acts only there: the mode of
+every graph with hardware in it), hil.watchdog_timeout = WATCHDOG, hil.autostart = false (the suite
 drives the lifecycle), hil.command_key = a fresh key file of the suite (the probe signs every command with it,
 riser_msgs_py.command_auth, and the driver must verify it), a drive-side timeout equal to the watchdog, and a generous I/O budget for a driver
 (modbus.io_budget = 0.2 s: the suite checks values, not timing; bench/modbus.py measures the timing).
@@ -36,7 +37,7 @@ DOMAINS = {"backlash_actuator": _BASE, "modbus_thruster": _BASE + 1, "third_part
 
 
 def suite_params(**extra) -> dict:
-    return merge(params_with(), {"hil.watchdog_timeout": WATCHDOG, "hil.autostart": False,
+    return merge(params_with(), {"hil.mode": "realtime", "hil.watchdog_timeout": WATCHDOG, "hil.autostart": False,
                                  "modbus.drive_timeout": WATCHDOG, "modbus.reconnect_timeout": RECONNECT,
                                  "modbus.backoff_max": 0.2, "modbus.io_budget": 0.2, **extra}, "conformance suite")
 

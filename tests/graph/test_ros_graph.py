@@ -55,6 +55,41 @@ def test_lockstep_run_reproduces_the_headless_run_to_the_last_bit(tmp_path, case
     assert_reproduces_headless(tmp_path / "hil", case)
 
 
+def test_a_controller_stalled_in_lockstep_past_the_watchdog_timeout_changes_nothing(tmp_path):
+    """Lockstep waits for every thrust: a controller that stops answering for longer than hil.watchdog_timeout
+    (SIGSTOP, as a loaded machine stalls a process for a second) leaves the run bit for bit the headless one,
+    and the actuator's wall-clock watchdog, which acts only in realtime, puts no zero thrust into it."""
+    case = "thruster.yaml-10ms"
+    env = ros_env(tmp_path)
+    out = tmp_path / "hil"
+    hil = start(HIL + [*COMMON_ARGS, *EQUALITY_CASES[case][0], "--out", str(out)], env, tmp_path / "hil.log")
+    ckpt, plant_log = out / "controller.checkpoint.json", out / "logs" / "plant.log"
+
+    def ckpt_ns() -> int:
+        try:
+            return int(json.loads(ckpt.read_text())["stamp_ns"])
+        except (OSError, ValueError, KeyError):
+            return -1
+
+    try:
+        assert wait_for(lambda: ckpt_ns() >= 500_000_000 or hil.poll() is not None, 240), "no checkpoint at t >= 0.5 s"
+        assert hil.poll() is None, (tmp_path / "hil.log").read_text()
+        controller = json.loads((out / "logs" / "pids.json").read_text())["controller"]
+        resent = plant_log.read_text().count("re-sending its sensors")  # sample 0's, while discovery went on
+        os.kill(controller, signal.SIGSTOP)
+        try:  # two re-sends of one sample: the plant has waited two hil.resend_timeout (1 s) > the 0.5 s watchdog
+            assert wait_for(lambda: plant_log.read_text().count("re-sending its sensors") >= resent + 2, 60), \
+                "the plant did not re-send a sample while the controller was stopped"
+        finally:
+            os.kill(controller, signal.SIGCONT)
+        assert hil.wait(timeout=240) == 0, (tmp_path / "hil.log").read_text()
+    finally:
+        stop(hil)
+    log = (out / "logs" / "backlash_actuator.log").read_text()
+    print("ACTLOG", log)
+    assert_reproduces_headless(out, case)
+
+
 def test_the_three_nodes_exchange_stamped_messages(tmp_path, ros_ctx):
     from geometry_msgs.msg import PointStamped, WrenchStamped
     from rclpy.node import Node
@@ -171,7 +206,8 @@ def test_actuator_watchdog_and_lifecycle(tmp_path, ros_ctx):
     timeout_ns = int(timeout * 1e9)
     pfile = tmp_path / "params.yaml"
     # this probe is the command source: arbitration off ("" = any publisher; test_arbitration.py tests it)
-    pfile.write_text(to_ros_yaml(merge(params_with(), {"hil.watchdog_timeout": timeout, "hil.command_source": ""},
+    pfile.write_text(to_ros_yaml(merge(params_with(), {"hil.mode": "realtime", "hil.watchdog_timeout": timeout,
+                                                       "hil.command_source": ""},
                                        "test")))
     act = start(node_cmd("riser_plant.drivers.backlash_actuator", pfile), env, tmp_path / "act.log")
     node = Node("probe")

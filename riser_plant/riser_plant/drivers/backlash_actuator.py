@@ -57,7 +57,7 @@ class BacklashActuatorNode(ThrusterDriver):
             warm_up(self.actuator)
         except RiserError as exc:
             return str(exc)
-        self.get_logger().info(f"configured: {self.actuator.describe()}, watchdog {self.watchdog_timeout:g} s")
+        self.get_logger().info(f"configured: {self.actuator.describe()}, {self.watchdog_text}")
         return None
 
     def release_hardware(self) -> None:

@@ -112,6 +112,11 @@ class ThrusterDriver(LifecycleNode, metaclass=_StartsAfterConstruction):
         return self._timeout
 
     @property
+    def watchdog_text(self) -> str:
+        """For logs: 'watchdog 0.5 s', or 'watchdog off (lockstep)'."""
+        return f"watchdog {self._timeout:g} s" if self._watchdog_acts else "watchdog off (lockstep)"
+
+    @property
     def thrust_in_force(self) -> float:
         """The thrust delivered by the last command applied [N] (0 after a stop)."""
         return self._tau
@@ -136,6 +141,11 @@ class ThrusterDriver(LifecycleNode, metaclass=_StartsAfterConstruction):
         with startup(self):
             params = load_params(self, "actuator parameters")
             self._timeout = float(params["hil.watchdog_timeout"])
+            # lockstep (simulation only): simulated time stands still while the plant waits for a thrust, so a
+            # wall-clock timeout has nothing to protect. Its timer runs on /clock (use_sim_time) and fired when
+            # the clock moved on, with the wall-time test behind it: on a loaded machine, the final /clock of a
+            # run more than the timeout after its last command put a zero thrust after the run into the bag
+            self._watchdog_acts = str(params["hil.mode"]) == "realtime"
             if not self._timeout > 0:
                 raise ConfigError(f"hil.watchdog_timeout must be > 0, got {params['hil.watchdog_timeout']}")
             self._params = types.MappingProxyType(params)
@@ -314,7 +324,7 @@ class ThrusterDriver(LifecycleNode, metaclass=_StartsAfterConstruction):
             self._pub.publish(cv.wrench_msg(0.0, self.get_clock().now().nanoseconds))
 
     def _check_watchdog(self) -> None:
-        if time.monotonic() - self._last_command_wall <= self._timeout:
+        if not self._watchdog_acts or time.monotonic() - self._last_command_wall <= self._timeout:
             return
         if not self._tripped:
             self._tripped = True
@@ -335,7 +345,8 @@ class ThrusterDriver(LifecycleNode, metaclass=_StartsAfterConstruction):
     def _diag_values(self) -> dict:
         """Per-report values: lifecycle state, watchdog state, command rate, the thrust in force, the driver's."""
         self._window.advance()
-        watchdog = ("off" if not self.active else "armed" if not self._tripped else "waiting for commands"
+        watchdog = ("off" if not self.active else "off (lockstep)" if not self._watchdog_acts else
+                    "armed" if not self._tripped else "waiting for commands"
                     if not self._commands else "run complete: zero thrust" if self._run_complete else "tripped")
         return {"lifecycle": self._lifecycle, "watchdog": watchdog,
                 "command_rate_hz": round(self._window.rate("commands", self._commands), 3), "last_tau_N": self._tau,

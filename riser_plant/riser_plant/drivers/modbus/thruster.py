@@ -81,7 +81,7 @@ class ModbusThrusterNode(ThrusterDriver):
         self.monitor = self.create_timer(0.05, self.check_link)
         self.health.release("link")
         self.get_logger().info(f"configured: drive at {self.where} unit {self.settings.link.unit_id}, io budget "
-                               f"{1e3 * self.settings.budget:g} ms, watchdog {self.watchdog_timeout:g} s")
+                               f"{1e3 * self.settings.budget:g} ms, {self.watchdog_text}")
         return None
 
     def release_hardware(self) -> None:
