@@ -51,7 +51,10 @@ def test_composed_lockstep_run_reproduces_the_headless_run_to_the_last_bit(tmp_p
 
 @pytest.mark.timing
 def test_composed_realtime_run_closes_every_sample_and_writes_every_output_period(tmp_path):
-    riser_hil(tmp_path, "--composed", "--mode", "realtime", "--rtf", "1", "--controller", "he2011",
+    # at half real time (1 kHz samples 2 ms of wall time apart): what the composed graph closes and writes is the
+    # point, on a machine where another process may hold a core (one busy core: 1531 of 2000 late at rtf 1); a
+    # plant that closes its samples before their thrust arrives is ~all late at any rtf
+    riser_hil(tmp_path, "--composed", "--mode", "realtime", "--rtf", "0.5", "--controller", "he2011",
               "--control-period", "0.001", "--duration", "2", "--no-figures", "--out", str(tmp_path / "rt"))
     summary = json.loads((tmp_path / "rt" / "summary.json").read_text())
     assert summary["hil"]["plant"]["samples"] == 2000
