@@ -110,7 +110,9 @@ def test_replay_into_a_fresh_controller_reproduces_the_commands(hil_run, tmp_pat
                            tmp_path / "player.log")
             expected = commands(bag)
             spin(120, lambda: len(got) >= len(expected) or player.poll() is not None)
-            spin(2.0, lambda: len(got) >= len(expected))
+            # the controller answers the replayed burst at its own pace (27 of 3000 still to come 2 s after the
+            # player ended, with one core busy elsewhere): wait for the answers, not for a time
+            spin(60, lambda: len(got) >= len(expected))
             # the player ends by itself once everything was acknowledged: a SIGINT now would land in its clean-up
             spin(60, lambda: player.poll() is not None)
             assert stop(player) == 0, (tmp_path / "player.log").read_text()
