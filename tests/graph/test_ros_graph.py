@@ -86,7 +86,7 @@ def test_a_controller_stalled_in_lockstep_past_the_watchdog_timeout_changes_noth
     finally:
         stop(hil)
     log = (out / "logs" / "backlash_actuator.log").read_text()
-    print("ACTLOG", log)
+    assert "watchdog off (lockstep)" in log and "watchdog: no command" not in log
     assert_reproduces_headless(out, case)
 
 
