@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from bag_helpers import VENV_BIN, ros_env, ros_node, start, stop
+from hil_checks import checkpoint_stamp
 from rosutil import pid_alive
 from riser_plant import rosbag2
 
@@ -28,13 +29,6 @@ NODES = ("plant", "backlash_actuator", "controller", "recorder")
 KILL_AT = 1.5  # simulated seconds before the controller is killed
 AFTER = 1.2  # simulated seconds the restarted controller must run before the run is ended
 ESTIMATES = ("lambda_hat", "D_hat", "T_hat", "EI_hat", "d_a_hat", "m_hat")
-
-
-def checkpoint_stamp(path: Path) -> int:
-    try:
-        return int(json.loads(path.read_text())["stamp_ns"])
-    except (OSError, ValueError, KeyError):
-        return -1
 
 
 def wait_until(predicate, timeout: float, what: str, spin=None, procs=()) -> None:

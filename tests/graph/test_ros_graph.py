@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from helpers import params_with
-from hil_checks import COMMON_ARGS, EQUALITY_CASES, assert_reproduces_headless
+from hil_checks import COMMON_ARGS, EQUALITY_CASES, assert_reproduces_headless, checkpoint_stamp
 from rosutil import REPO, node_cmd, pid_alive, ros_env, start, stop, wait_for
 from riser_core.plant.actuator import Actuator
 from riser_core.runs.outputs import read_trace
@@ -64,15 +64,8 @@ def test_a_controller_stalled_in_lockstep_past_the_watchdog_timeout_changes_noth
     out = tmp_path / "hil"
     hil = start(HIL + [*COMMON_ARGS, *EQUALITY_CASES[case][0], "--out", str(out)], env, tmp_path / "hil.log")
     ckpt, plant_log = out / "controller.checkpoint.json", out / "logs" / "plant.log"
-
-    def ckpt_ns() -> int:
-        try:
-            return int(json.loads(ckpt.read_text())["stamp_ns"])
-        except (OSError, ValueError, KeyError):
-            return -1
-
     try:
-        assert wait_for(lambda: ckpt_ns() >= 500_000_000 or hil.poll() is not None, 240), "no checkpoint at t >= 0.5 s"
+        assert wait_for(lambda: checkpoint_stamp(ckpt) >= 500_000_000 or hil.poll() is not None, 240), "no checkpoint at t >= 0.5 s"
         assert hil.poll() is None, (tmp_path / "hil.log").read_text()
         controller = json.loads((out / "logs" / "pids.json").read_text())["controller"]
         resent = plant_log.read_text().count("re-sending its sensors")  # sample 0's, while discovery went on

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from riser_core.control import checkpoint
+from riser_core.errors import ConfigError
 from riser_core.runs.outputs import read_trace
 from riser_core.params import load_params
 from riser_core.runs.simulation import Scenario, run
@@ -49,3 +51,12 @@ def assert_reproduces_headless(out: Path, case: str = "adaptive_inverse_sd-1ms",
     assert round(summary["metrics"].pop("duration") * 1e9) == round(expected.pop("duration") * 1e9) == stamps[-1]
     assert summary["metrics"] == expected
     assert (out / "vessel_offset.png").exists() == figures  # figures unless --no-figures
+
+
+def checkpoint_stamp(path: Path) -> int:
+    """The stamp [ns] of the controller checkpoint at `path` (riser_core.control.checkpoint.read), or -1 while
+    there is none (the file is replaced atomically, so a file that is there is whole)."""
+    try:
+        return checkpoint.read(path).stamp_ns
+    except ConfigError:
+        return -1
