@@ -83,7 +83,6 @@ class PlantNode(Node):
         self.fault_report = FaultReporter(self, self.faults, SENSORS, self.samples_total - 1)  # on /riser/faults
         self.sensed: tuple[int, tuple[float, float, float]] = (-1, (0.0, 0.0, 0.0))  # (k, readings) sent
         self.rejected = 0  # thrust messages rejected as non-finite
-        self.stale = 0  # realtime: thrust messages ignored as stale (stamped over hil.thrust_timeout behind)
         # the control-loop topics are written and read by riser_msgs_py.wire's struct codecs (checked at start)
         self.pub_disp = wire.fast_publisher(self.create_publisher(PointStamped, c.SENSOR_DISPLACEMENT, c.QOS_CONTROL))
         self.pub_slope = wire.fast_publisher(self.create_publisher(Vector3Stamped, c.SENSOR_SLOPE, c.QOS_CONTROL))
@@ -233,13 +232,14 @@ class PlantNode(Node):
             self.diag.count("rejected_thrust")  # callbacks run only once __init__ (which makes diag) has returned
             self.diag.raise_level(dg.ERROR, "rejected a non-finite thrust")
         if self.mode == "realtime" and self.pacing and ns < self.t_ns - self.stale_ns:
-            self.stale += 1  # neither applied nor taken as a sign of life: the thrust-loss timeout runs on
-            if self.stale == 1 or self.stale % 1000 == 0:
-                self.get_logger().warn(f"ignored a stale thrust for t = {ns / 1e9:g} s at t = {self.t_ns / 1e9:g} s "
-                                       f"(over hil.thrust_timeout = {self.thrust_timeout:g} s behind; "
-                                       f"{self.stale} so far)")
+            # neither applied nor taken as a sign of life: the thrust-loss timeout runs on
             self.diag.count("stale_thrust")
             self.diag.raise_level(dg.WARN, "ignored stale thrust")
+            stale = self.diag.counters["stale_thrust"]
+            if stale == 1 or stale % 1000 == 0:
+                self.get_logger().warn(f"ignored a stale thrust for t = {ns / 1e9:g} s at t = {self.t_ns / 1e9:g} s "
+                                       f"(over hil.thrust_timeout = {self.thrust_timeout:g} s behind; "
+                                       f"{stale} so far)")
             return
         self.last_thrust_wall = time.monotonic()
         if self.lost_since is not None:

@@ -100,9 +100,10 @@ def test_realtime_plant_ignores_a_thrust_stamped_beyond_the_thrust_timeout(conte
         node.last_thrust_wall, node.lost_since, node.tau = 0.0, 2.0, 0.0  # lost: zero thrust held
         node.on_thrust(cv.wrench_msg(-2.3e5, 290_000_000))  # 2.79 s behind: stale
         assert node.latest_thrust is None and node.lost_since == 2.0 and node.last_thrust_wall == 0.0
-        assert node.stale == 1 and node.diag.counters["stale_thrust"] == 1
+        assert node.diag.counters["stale_thrust"] == 1
         node.on_thrust(cv.wrench_msg(-1.0e5, 2_090_000_000))  # 0.99 s behind: within the timeout, taken
-        assert node.latest_thrust == (2_090_000_000, -1.0e5) and node.lost_since is None and node.stale == 1
+        assert node.latest_thrust == (2_090_000_000, -1.0e5) and node.lost_since is None
+        assert node.diag.counters["stale_thrust"] == 1
         node.on_thrust(cv.wrench_msg(0.0, 3_070_000_000))  # the watchdog's zero, stamped by the plant's clock
         assert node.latest_thrust == (3_070_000_000, 0.0)
     finally:
