@@ -153,7 +153,7 @@ class Modal:
 def modal(fo: Forcing) -> Modal:
     """Diagonalise A (real block form) and solve for the periodic response; refuse a model where either is
     numerically unsafe (an ill-conditioned modal basis, a forcing at a natural frequency of an undamped model)."""
-    from scipy.linalg import cdf2rdf, eig  # here: every plant node and riser-hil import this module (0.19 s)
+    from scipy.linalg import cdf2rdf, eig  # here: riser-hil imports this module and never needs scipy (0.19 s)
 
     lam, vec = eig(fo.A)
     scale = float(np.max(np.abs(lam)))
