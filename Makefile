@@ -36,9 +36,9 @@ $(JS_DEPS): tests/js/package.json tests/js/package-lock.json $(STAMP)
 js-deps: $(JS_DEPS)
 
 # the suite collected once during the set-up: pytest writes every test module's assertion-rewritten bytecode
-# (and Python that of the modules they import: the install skips byte-compiling, 48 -> 20 s, and only what is
-# imported is compiled, once), which each of the suite's five pytest processes would otherwise redo (6.2 s
-# of CPU per process to collect, 2.8 s from the cache)
+# (and Python that of the modules they import: the install skips byte-compiling, so what is imported is
+# compiled here and by the other set-up parts, once), which each of the suite's five pytest processes would
+# otherwise redo (6.2 s of CPU per process to collect, 2.8 s from the cache)
 collect: $(STAMP)
 	$(BIN)/python -m pytest --collect-only -q > $(VENV)/collect.log || { cat $(VENV)/collect.log; exit 1; }
 
