@@ -120,7 +120,7 @@ class ControllerNode(Node):
             self.pub_estimate = wire.fast_publisher(self.create_publisher(PathMsg, c.ESTIMATE_PROFILE, c.QOS_MONITOR))
             self.msg_estimate = cv.profile_msg(est.grid.s, est.profile(), float(params["riser.w"]), 0)
         steady = Clock(clock_type=ClockType.STEADY_TIME)  # wall time, also in lockstep (use_sim_time)
-        self.create_timer(self.guard.cfg.stale_timeout / 4, self.check_stale, clock=steady)
+        self.create_timer(self.guard.cfg.check_period, self.check_stale, clock=steady)
         self.diag.set("controller", self.controller.name)
         self.diag.set("checkpoint", self.checkpoint_path or "off")
         self.checkpoints = checkpoint.BackgroundWriter(Path(self.checkpoint_path)) if self.checkpoint_path else None

@@ -97,7 +97,8 @@ def test_nonfinite_values_are_held_out_and_the_estimates_resume_from_where_they_
     assert all(r == "ok" for _, r, _ in resumed) and all(math.isfinite(g) for _, _, g in resumed)
     assert np.all(np.isfinite(ctrl.state)) and guard.episode is None
     assert guard.stats() == {"guard.nonfinite": 5, "guard.duplicate": 0, "guard.out_of_order": 0, "guard.stale": 0,
-                             "guard.accepted": 35, "guard.safe_answers": 5, "guard.episodes": 1, "guard.state": "ok"}
+                             "guard.accepted": 35, "guard.safe_answers": 5, "guard.episodes": 1, "guard.stalls": 0,
+                             "guard.state": "ok"}
 
 
 def test_the_first_difference_after_a_gap_is_the_mean_rate_over_the_gap():
@@ -177,6 +178,34 @@ def test_stale_starts_after_the_timeout_of_the_last_complete_sample_and_answers_
     ended = guard.commanded(5 * PERIOD_NS, 1.0)
     assert ended is not None and ended.reason == "stale" and ended.rejected == 1
     assert guard.episode is None and not guard.is_stale(1.3) and not guard.answerable([1.0, 2.0, None])
+
+
+def test_a_stall_of_the_controller_itself_is_not_a_silence_of_its_sensors():
+    """A controller process that did not run for 1.5 s (stopped, or starved by a loaded machine) reads the
+    messages queued meanwhile before it calls a sensor silent: a sample half in when it stalled completes and
+    reaches the law; a sensor silent while the controller runs is still called stale after stale_timeout."""
+    guard = InputGuard(GuardConfig(PERIOD_NS, 1.0, "hold", 1e5))  # lockstep: 2 hil.resend_timeout
+    assert guard.cfg.check_period == 0.25
+    for i in range(3):
+        guard.sensor_seen(i, 0, 1.0)
+    assert guard.check(0, 1.0, 2.0, 3.0, 1.0).accept
+    guard.commanded(0, 5.0e5)
+    guard.sensor_seen(0, PERIOD_NS, 1.01)  # sample 1: the displacement is in, then the controller stalls
+    assert not guard.check_stale(2.51, PERIOD_NS)  # 1.5 s later its check timer fires first ...
+    assert not guard.overdue([1.0, None, None], 2.51) and not guard.answerable([1.0, None, None])
+    assert guard.stalls == 1 and guard.stats()["guard.stalls"] == 1 and guard.asleep == pytest.approx(1.25)
+    guard.sensor_seen(1, PERIOD_NS, 2.51)  # ... then the slope and the shear queued during the stall are read
+    guard.sensor_seen(2, PERIOD_NS, 2.51)
+    assert guard.check(PERIOD_NS, 1.0, 2.0, 3.0, 2.51) == Verdict(True, "ok", 1)
+    guard.commanded(PERIOD_NS, 4.0e5)
+    guard.sensor_seen(0, 2 * PERIOD_NS, 2.52)  # sample 2: the slope and the shear die; the controller runs on
+    t, stale_at = 2.52, None
+    while stale_at is None and t < 5.0:
+        t += 0.25
+        if guard.check_stale(t, 2 * PERIOD_NS):
+            stale_at = t
+    assert stale_at == pytest.approx(3.52) and guard.stalls == 1  # first check more than 1.0 s after 2.51
+    assert guard.overdue([1.0, None, None], stale_at)
 
 
 def test_guard_parameters_are_checked_and_lockstep_waits_for_a_resend():

@@ -58,7 +58,8 @@ def test_lockstep_run_reproduces_the_headless_run_to_the_last_bit(tmp_path, case
 def test_a_controller_stalled_in_lockstep_past_the_watchdog_timeout_changes_nothing(tmp_path):
     """Lockstep waits for every thrust: a controller that stops answering for longer than hil.watchdog_timeout
     (SIGSTOP, as a loaded machine stalls a process for a second) leaves the run bit for bit the headless one,
-    and the actuator's wall-clock watchdog, which acts only in realtime, puts no zero thrust into it."""
+    and the actuator's wall-clock watchdog, which acts only in realtime, puts no zero thrust into it; the
+    controller, woken, reads the sensor messages queued meanwhile before it calls any sensor silent."""
     case = "thruster.yaml-10ms"
     env = ros_env(tmp_path)
     out = tmp_path / "hil"
@@ -80,6 +81,9 @@ def test_a_controller_stalled_in_lockstep_past_the_watchdog_timeout_changes_noth
         stop(hil)
     log = (out / "logs" / "backlash_actuator.log").read_text()
     assert "watchdog off (lockstep)" in log and "watchdog: no command" not in log
+    # the controller's own stall is not a silence of its sensors: no stale episode, no sample answered safe
+    controller_log = (out / "logs" / "controller.log").read_text()
+    assert "input guard: no complete sample" not in controller_log, controller_log[-3000:]
     assert_reproduces_headless(out, case)
 
 

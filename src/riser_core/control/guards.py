@@ -22,7 +22,11 @@ the timeout it is answered with the safe command and the loop goes on without th
 lockstep the timeout is at least twice hil.resend_timeout (the plant has re-sent the sample and the sensor
 still said nothing), so that a scheduling stall of a loaded machine between two sensor messages of one
 sample is not taken for a dead sensor (that would change a lockstep run). Staleness starts counting at the
-first complete sample: before it the graph is still being discovered.
+first complete sample: before it the graph is still being discovered. Silence is measured in the controller's
+own awake time: the caller checks every `check_period`, so a longer gap between two calls means the controller
+itself did not run (a process stalled by a loaded machine, or stopped) and could not have heard the sensors;
+that time (beyond one check period) is not counted as their silence, and the messages queued meanwhile are
+read before anyone is called silent.
 
 When good samples return, the estimates resume from where they were (rejected samples never ran the law).
 The backward differences of Remark 1 would otherwise span the gap as if it were one period and give a
@@ -80,6 +84,11 @@ class GuardConfig:
             stale = max(stale, 2.0 * float(params["hil.resend_timeout"]))
         return cls(period_ns, stale, str(params["guard.safe_command"]), float(params["guard.ramp_rate"]))
 
+    @property
+    def check_period(self) -> float:
+        """How often [s, wall] the caller runs check_stale: four checks per stale_timeout."""
+        return self.stale_timeout / 4.0
+
     def describe(self) -> str:
         safe = "hold the last command" if self.safe_command == "hold" else f"ramp to 0 at {self.ramp_rate:g} N/s"
         return f"input guard: stale after {self.stale_timeout:g} s, safe command: {safe}"
@@ -122,6 +131,18 @@ class InputGuard:
     sensor_ns: list[int] = field(default_factory=lambda: [-1, -1, -1])  # newest stamp each sensor delivered
     sensor_wall: list[float | None] = field(default_factory=lambda: [None, None, None])  # ... and when
     stale_counted: bool = False  # this silence has been counted (once per stale episode)
+    wall_last: float | None = None  # wall time of the last call (awake)
+    asleep: float = 0.0  # wall time [s] the controller did not run (gaps between calls beyond a check period)
+    stalls: int = 0  # how many such gaps
+
+    def awake(self, now: float) -> float:
+        """Wall time `now` less the time the caller was stalled: a gap between two calls longer than two check
+        periods is a stall of the controller itself, counted as one check period (what a running one waits)."""
+        last, self.wall_last = self.wall_last, now
+        if last is not None and now - last > 2.0 * self.cfg.check_period:
+            self.asleep += now - last - self.cfg.check_period
+            self.stalls += 1
+        return now - self.asleep
 
     # ---- per sample ----
     def check(self, ns: int, y0: float, y1: float, y3: float, now: float) -> Verdict:
@@ -135,7 +156,7 @@ class InputGuard:
         gap = 0 if self.last_accepted_ns < 0 else max(1, round((ns - self.last_accepted_ns) / self.cfg.period_ns))
         self.accepted += 1
         self.last_accepted_ns = ns
-        self.last_complete_wall = now
+        self.last_complete_wall = self.awake(now)
         return Verdict(True, "ok", gap)
 
     def _reject(self, reason: str, ns: int) -> Verdict:
@@ -185,14 +206,14 @@ class InputGuard:
     # ---- sensor liveness ----
     def sensor_seen(self, index: int, ns: int, now: float) -> None:
         """Sensor `index` (0 displacement, 1 slope, 2 shear) delivered a value stamped ns at wall time now."""
-        self.sensor_wall[index] = now
+        self.sensor_wall[index] = self.awake(now)
         if ns > self.sensor_ns[index]:
             self.sensor_ns[index] = ns
 
     def is_stale(self, now: float) -> bool:
-        """No accepted sample within stale_timeout since the last one (never before the first)."""
+        """No accepted sample within stale_timeout of awake time since the last one (never before the first)."""
         since = self.last_complete_wall
-        return since is not None and now - since > self.cfg.stale_timeout
+        return since is not None and self.awake(now) - since > self.cfg.stale_timeout
 
     def check_stale(self, now: float, newest_ns: int) -> bool:
         """Called periodically: counts a silence once and starts a stale episode if no other episode runs;
@@ -216,6 +237,7 @@ class InputGuard:
         for stale_timeout (the first sample of a silence, which `answerable` cannot tell from one in flight)."""
         if not self.stale_counted or all(v is None for v in slot):
             return False
+        now = self.awake(now)
         return all(self.sensor_wall[i] is None or now - self.sensor_wall[i] > self.cfg.stale_timeout  # type: ignore[operator]
                    for i, v in enumerate(slot) if v is None)
 
@@ -225,6 +247,7 @@ class InputGuard:
         out["guard.accepted"] = self.accepted
         out["guard.safe_answers"] = self.safe_answers
         out["guard.episodes"] = self.episodes
+        out["guard.stalls"] = self.stalls
         out["guard.state"] = "ok" if self.episode is None else self.episode.reason
         return out
 
