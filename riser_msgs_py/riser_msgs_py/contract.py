@@ -19,7 +19,9 @@ The actuator seam. A real thruster driver replaces `backlash_actuator` by implem
     or held for (riser_plant's IntruderDetector).
   * publish THRUST (geometry_msgs/WrenchStamped, QOS_CONTROL): wrench.force.x = tau, the thrust actually
     delivered [N] (measured or estimated by the driver); header.stamp = the stamp of the command it applies
-    (or, from the watchdog, the driver's current time); header.frame_id = "vessel". All other fields 0.
+    (or, from the watchdog, the driver's current time, but never at or before the newest command applied:
+    at least 1 ns after it, since a driver's clock may lag the plant's and the plant orders THRUST by stamp);
+    header.frame_id = "vessel". All other fields 0.
   * publish one THRUST per COMMAND received, as soon as possible. In lockstep the plant waits for it.
   * in realtime (hil.mode; a graph with hardware in it is always realtime), if no COMMAND arrives within its
     watchdog timeout: command zero thrust, publish THRUST with

@@ -189,7 +189,8 @@ class Probe:
 
     # ---- the seam ----
     def stamp(self) -> int:
-        """A new stamp [ns], later than every one sent before (k ms: far below any clock stamp, ~1.7e18)."""
+        """A new stamp [ns], later than every one sent before (k ms: below the clock stamps, ~1.8e18, until the test
+        of a clock behind the commands jumps past them)."""
         self.ms += 1
         return self.ms * 1_000_000
 

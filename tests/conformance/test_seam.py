@@ -175,6 +175,24 @@ def test_the_watchdog_stops_the_thruster_and_commands_recover(seam):
     assert near(seam.command(2.0e6)[1], 0.0)  # the play restarted from zero: from 1e6 it would hold 1e6
 
 
+def test_the_watchdog_zero_is_stamped_after_the_newest_command_even_with_the_clock_behind_it(seam):
+    """A driver's clock (ROS time: /clock in a graph) may lag the plant's on a loaded machine, so a command can
+    carry a stamp its clock has not reached; the watchdog's zero after it is still stamped after it (a plant
+    orders thrust reports by stamp: a zero stamped before the last command is an old report to it, and the
+    last thrust stays applied). Here 2e9 s, past the system time the suite's driver runs on; the stamps of
+    the tests after this one continue above it."""
+    seam.ensure_active()
+    ahead = 2_000_000_000 * 1_000_000_000
+    assert time.time_ns() < ahead
+    seam.ms = ahead // 1_000_000 - 1
+    ns, tau = seam.command(4.0e6)
+    assert ns == ahead and near(tau, 1.0e6)
+    at = len(seam.thrust)
+    assert seam.wait(lambda: any(seam.is_watchdog(t) for t in seam.thrust[at:]), 20 * WATCHDOG + 20)
+    zero = next(t for t in seam.thrust[at:] if seam.is_watchdog(t))
+    assert zero[1] == 0.0 and zero[0] > ahead, (zero, ahead)
+
+
 def test_a_lost_drive_ends_in_on_error_with_zero_thrust_and_can_be_configured_again(seam):
     if not seam.impl.breakable:
         why = ("a simulated thruster has no hardware that can fail, so no transition reaches on_error"

@@ -317,11 +317,14 @@ class ThrusterDriver(LifecycleNode, metaclass=_StartsAfterConstruction):
                                    f"({self._refused} refused so far); answering the thrust in force")
 
     def _stop_thrust(self) -> None:
-        """Zero thrust now, and a zero THRUST stamped with this node's clock."""
+        """Zero thrust now, and a zero THRUST stamped with this node's clock, and never at or before the newest
+        command applied: this node's /clock may lag the plant's on a loaded machine, and a plant that orders
+        thrust reports by stamp would take a zero stamped before the last command for an old report and keep
+        applying the last thrust."""
         self.stop()
         self._tau = 0.0
         if self._pub is not None and self.active:
-            self._pub.publish(cv.wrench_msg(0.0, self.get_clock().now().nanoseconds))
+            self._pub.publish(cv.wrench_msg(0.0, max(self.get_clock().now().nanoseconds, self._last_stamp + 1)))
 
     def _check_watchdog(self) -> None:
         if not self._watchdog_acts or time.monotonic() - self._last_command_wall <= self._timeout:
