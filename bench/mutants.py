@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-COPY = ("src", "riser_msgs_py", "riser_plant", "riser_controller", "tests", "bags", "pyproject.toml", "README.md")
+COPY = ("src", "riser_msgs_py", "riser_plant", "riser_controller", "tests", "bags", "docs", "pyproject.toml", "README.md")
 FAST_TESTS = ("tests/core/test_laws.py", "tests/core/test_backlash.py", "tests/core/test_controllers.py", "tests/core/test_drivers.py",
               "tests/core/test_fd_validation.py", "tests/core/test_energy.py", "tests/core/test_loads.py", "tests/graph/test_convert.py",
               "tests/core/test_metrics.py", "tests/core/test_thruster.py", "tests/core/test_hil_controller.py",
@@ -194,7 +194,14 @@ MUTANTS = (
     Mutant("seam_resent_reapplied", "seam", SEAM_PY, "        if ns > self._last_stamp:", "        if ns >= self._last_stamp:",
            "a re-sent command (same stamp) is applied again",
            (SEAM + "test_a_resent_stamp_is_answered_without_being_applied_twice[backlash_actuator]",)),
+    Mutant("seam_watchdog_zero_behind_command", "seam", SEAM_PY,
+           "max(self.get_clock().now().nanoseconds, self._last_stamp + 1)", "self.get_clock().now().nanoseconds",
+           "the watchdog's zero stamped by a clock behind the newest command: a plant ordering by stamp ignores it",
+           (SEAM + "test_the_watchdog_zero_is_stamped_after_the_newest_command_even_with_the_clock_behind_it"
+            "[backlash_actuator]",)),
     # ---- input guard and command arbitration ----
+    Mutant("guard_counts_own_stall_as_silence", "guard", G, "        return now - self.asleep\n", "        return now\n",
+           "a stall of the controller process itself is taken for a silence of its sensors"),
     Mutant("guard_passes_nan", "guard", G, "if not (math.isfinite(y0) and math.isfinite(y1) and math.isfinite(y3)):",
            "if not math.isfinite(y0):", "input guard checks only p(w): a NaN slope or shear reaches the law"),
     Mutant("gap_not_bridged", "guard", G, "state[slot] = y - (y - state[slot]) / gap", "state[slot] = state[slot]",
@@ -316,7 +323,7 @@ def trial(m: Mutant | None) -> tuple[Mutant | None, bool, str, float]:
             src = REPO / name
             if src.is_dir():
                 shutil.copytree(src, root / name, symlinks=True,
-                                ignore=shutil.ignore_patterns("__pycache__", "*.egg-info", ".pytest_cache"))
+                                ignore=shutil.ignore_patterns("__pycache__", "*.egg-info", ".pytest_cache", "_build"))
             else:
                 shutil.copy2(src, root / name)
         if m is not None:
