@@ -106,12 +106,21 @@ def descendants(pid: int) -> list[int]:
     return out
 
 
+# a node riser-hil forked (riser_plant/bringup/forked.py) has the launcher's command line and its node name as
+# its process name (comm: 15 bytes)
+FORKED_ROLES = {"plant": "plant", "backlash_actuator"[:15]: "actuator", "controller": "controller", "twin": "twin"}
+
+
 def role_of(pid: int) -> str | None:
     try:
+        with open(f"/proc/{pid}/comm") as fh:
+            comm = fh.read().strip()
         with open(f"/proc/{pid}/cmdline", "rb") as fh:
             cmd = fh.read().split(b"\0")
     except OSError:
         return None
+    if comm in FORKED_ROLES:
+        return FORKED_ROLES[comm]
     for module, role in ROLES.items():
         if module.encode() in cmd:
             return role

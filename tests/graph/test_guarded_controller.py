@@ -120,7 +120,8 @@ def test_bad_samples_never_reach_the_law_and_the_controller_holds_then_resumes(t
         for k in range(30, 40):
             ns, gamma, _ = send(k, signals(k), sensors=(0, 1))
             if k == 30:
-                assert guard.check_stale(1e9, ns)
+                # the reference guard's time: awake, checking every check period, until the silence is stale
+                assert any(guard.check_stale(i * guard.cfg.check_period, ns) for i in range(1, 10))
             assert gamma == guard.answer(ns, Verdict(False, "stale", 0)), k
             assert gamma == math.copysign(max(0.0, abs(g29) - RATE * (k - 30) * 0.01), g29), k
         # the gauge is back. Its first message comes last (the plant publishes displacement, slope, shear), when

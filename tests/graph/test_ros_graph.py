@@ -49,7 +49,11 @@ def ros_ctx(tmp_path, monkeypatch):
 
 @pytest.mark.parametrize("case", list(EQUALITY_CASES))
 def test_lockstep_run_reproduces_the_headless_run_to_the_last_bit(tmp_path, case):
+    """Both ways riser-hil starts its nodes give the headless numbers: forked from the warmed launcher (the
+    default; the HIL case) and exec'd as `python -m <module>` (RISER_HIL_FORK=0; the paper's case)."""
     env = ros_env(tmp_path)
+    if case == "adaptive_inverse_sd-1ms":
+        env["RISER_HIL_FORK"] = "0"
     res = riser_hil(tmp_path, env, *COMMON_ARGS, *EQUALITY_CASES[case][0], "--out", str(tmp_path / "hil"))
     assert res.returncode == 0, res.stderr + res.stdout
     assert_reproduces_headless(tmp_path / "hil", case)
@@ -313,6 +317,10 @@ def test_stopping_the_launcher_leaves_no_process_behind(tmp_path):
         pids = json.loads((out / "logs" / "pids.json").read_text())
         assert set(pids) == {"plant", "backlash_actuator", "controller"}
         assert all(pid_alive(p) for p in pids.values())
+        # forked by the launcher (riser_plant/bringup/forked.py): its own children, named after their nodes
+        for name, pid in pids.items():
+            assert Path(f"/proc/{pid}/comm").read_text().strip() == name[:15]
+            assert int(Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()[1]) == proc.pid
         # interrupt once riser-hil has received rows up to t = 0.1 s (its progress line), not after a fixed time
         assert wait_for(lambda: _simulated(progress) >= 0.1 or proc.poll() is not None, 300), progress.read_text()
         proc.send_signal(signal.SIGINT)

@@ -141,14 +141,20 @@ def _run_graph(args: argparse.Namespace, params: dict, out: Path, param_file: Pa
 
     use_project_profile()  # this launcher's participant and every child's (they inherit the environment)
     env = ros_env()
-    # this launcher's participant and monitor first, the nodes after: DDS discovery is fast when the newcomer
-    # finds the others already there, and 2-3 s slower when two participants start at the same moment
-    rclpy.init(args=None)
-    node = Node("riser_hil")
-    mon = Monitor(node)
-    executor = make_executor()
-    executor.add_node(node)
-    children = start_nodes(args, out, param_file, env)
+    # the nodes forked (bringup/forked.py) before this process has a ROS context, waiting; then this launcher's
+    # participant and monitor, then the nodes released: DDS discovery is fast when the newcomer finds the others
+    # already there, and 2-3 s slower when two participants start at the same moment
+    children = start_nodes(args, out, param_file, env, params)
+    try:
+        rclpy.init(args=None)
+        node = Node("riser_hil")
+        mon = Monitor(node)
+        executor = make_executor()
+        executor.add_node(node)
+    except BaseException:
+        children.stop()
+        raise
+    children.release()
     mon.spawned_wall = time.monotonic()
     scheduling = {name: "{} {}".format(*scheduling_of(pid)) for name, pid in children.pids.items()}
     recorder = live = None

@@ -18,32 +18,60 @@ from riser_plant.drivers.modbus import bringup as hil_modbus
 from riser_plant.bringup.monitor import Monitor
 from riser_plant.bringup.child_process import dies_with_parent
 from riser_plant.bringup.rt_tuning import fifo_preexec
-from riser_plant.bringup.twin import twin_command
+from riser_plant.bringup import forked
+from riser_plant.bringup.twin import TWIN_MODULE, twin_command
 from riser_plant.graph import NODES
 
 
 EXIT_FAILED = 4
 
 
+# the modules riser-hil may fork (bringup/forked.py) instead of exec: the graph's nodes, the drivers, the twin
+FORKABLE = frozenset((*(module for module, _ in NODES.values()), *DRIVERS.values(), TWIN_MODULE))
+
+
 class Children:
-    """The processes this launcher started; only these are ever signalled."""
+    """The processes this launcher started; only these are ever signalled.
+
+    A node of FORKABLE is forked from this launcher once it has imported the node modules and loaded the run's
+    kernels (`warm`), and waits until `release()`; any other command (the Modbus drive emulator, a node
+    started after the launcher's ROS context exists) is exec'd as `cmd`."""
 
     def __init__(self, log_dir: Path) -> None:
         self.log_dir = log_dir
-        self.procs: dict[str, subprocess.Popen] = {}
+        self.procs: dict[str, subprocess.Popen | forked.ForkedChild] = {}
+
+    def warm(self, params: dict | None, modules: list[str]) -> None:
+        """Import `modules` (those about to be forked) and load the run's kernels here, once for all of them."""
+        if forked.enabled():
+            forked.warm([m for m in modules if m in FORKABLE], params)
 
     def start(self, name: str, cmd: list[str], env: dict, preexec_fn=None) -> None:
-        log = open(self.log_dir / f"{name}.log", "w")
+        log_path = self.log_dir / f"{name}.log"
+        if cmd[:2] == [sys.executable, "-m"] and cmd[2] in FORKABLE:
+            child = forked.fork_node(name, cmd[2], cmd[2:], env, log_path, dies_with_parent(preexec_fn))
+            if child is not None:
+                self.procs[name] = child
+                return
+        log = open(log_path, "w")
         self.procs[name] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env,
                                             stdin=subprocess.DEVNULL, preexec_fn=dies_with_parent(preexec_fn))
         log.close()
+
+    def release(self) -> None:
+        """Let the forked children start their nodes (exec'd ones started at once)."""
+        for p in self.procs.values():
+            if isinstance(p, forked.ForkedChild):
+                p.release()
 
     def dead(self) -> list[str]:
         return [n for n, p in self.procs.items() if p.poll() is not None]
 
     def stop(self, grace: float = 5.0) -> None:
         for p in self.procs.values():
-            if p.poll() is None:
+            if isinstance(p, forked.ForkedChild) and not p.released:
+                p.abandon()  # never started its node: it ends on its own
+            elif p.poll() is None:
                 p.send_signal(signal.SIGINT)
         deadline = time.monotonic() + grace
         for p in self.procs.values():
@@ -72,17 +100,20 @@ def node_command(name: str, param_file: Path, nodes: dict = NODES) -> list[str]:
     return cmd
 
 
-def start_nodes(args: argparse.Namespace, out: Path, param_file: Path, env: dict) -> Children:
-    """The three nodes as child processes loading DIR/params.yaml; their PIDs in DIR/logs/pids.json."""
+def start_nodes(args: argparse.Namespace, out: Path, param_file: Path, env: dict, params: dict | None = None) -> Children:
+    """The three nodes as child processes loading DIR/params.yaml (the run's `params`, for the kernels they load);
+    their PIDs in DIR/logs/pids.json. Forked ones wait for Children.release()."""
     children = Children(out / "logs")
     external = set(getattr(args, "external", ()))
     if getattr(args, "composed", False):  # the same three nodes in one process (riser_plant/bringup/twin.py)
+        children.warm(params, [TWIN_MODULE])
         children.start("twin", twin_command(param_file), env, fifo_preexec(args.rt_priority))
         (out / "logs" / "pids.json").write_text(json.dumps(children.pids) + "\n")
         return children
     nodes = NODES
     if getattr(args, "actuator", "backlash") == "modbus":  # the drive (emulator) first, then modbus_thruster
         nodes = hil_modbus.driver_nodes(args, NODES, children, out, param_file, env)
+    children.warm(params, [module for name, (module, _) in nodes.items() if name not in external])
     for name in nodes:
         cmd = node_command(name, param_file, nodes)
         if name in external:  # started by the user on the other host: say how, then wait for it like the others

@@ -30,9 +30,12 @@ from riser_plant.graph import GRAPH
 READY = "twin: nodes ready"
 
 
+TWIN_MODULE = "riser_plant.bringup.twin"
+
+
 def twin_command(param_file) -> list[str]:
     """The command line riser-hil --composed starts: riser-twin with the run's parameter file."""
-    return [sys.executable, "-m", "riser_plant.bringup.twin", "--ros-args", "--params-file", str(param_file)]
+    return [sys.executable, "-m", TWIN_MODULE, "--ros-args", "--params-file", str(param_file)]
 
 
 def process_start() -> float:

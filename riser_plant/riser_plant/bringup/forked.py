@@ -1,0 +1,178 @@
+"""Node processes forked from a warmed launcher: the imports and the numba kernels loaded once per run, not once
+per node.
+
+A node started as `python -m <module>` spends about 1.3 s of CPU before its first sample: ~0.65 s importing
+(rclpy, numpy, numba, the core) and ~0.7 s loading its kernels (numba's type registry, scipy's BLAS bindings,
+each dispatcher from the on-disk cache). riser-hil starts three of them per run, on machines that may have two
+cores. A child forked from a launcher that has done this work once (`warm`) starts its node in a fraction of
+that: the same module's `main` with the same command line, in a process of its own (its own PID, log file,
+signals, exit status, and the node name as its process name: `ps -o comm`, top).
+
+Forking is only safe before the launcher has a ROS context or threads of its own: `fork_node` returns None
+then, and the caller starts the node with exec as before. A forked child waits on a pipe until `release()`:
+the launcher brings up its own DDS participant first (discovery is quicker when a newcomer finds the others
+already there). RISER_HIL_FORK=0 in the environment turns forking off (every node exec'd, for a debugger or
+a profiler that wants a node's own command line).
+"""
+from __future__ import annotations
+
+import ctypes
+import gc
+import importlib
+import os
+import subprocess
+import sys
+import threading
+import time
+import traceback
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+
+PR_SET_NAME = 15  # <linux/prctl.h>: the process name (comm, 15 bytes) that ps -o comm and top show
+_libc = ctypes.CDLL(None, use_errno=True)
+_held: set[int] = set()  # write ends of the pipes of children not yet released (closed in every later child)
+
+
+def enabled() -> bool:
+    """Forking is on unless RISER_HIL_FORK=0."""
+    return os.environ.get("RISER_HIL_FORK", "1") != "0"
+
+
+def warm(modules: Sequence[str], params: Mapping | None) -> None:
+    """Import the node modules and load the kernels the run's core objects use (as each node's warm_up does),
+    in this process, so that every child forked after it has them. The kernels are an optimisation only: a
+    configuration the core refuses is left for the node to report (its error message, its exit status)."""
+    for module in modules:
+        importlib.import_module(module)
+    if params is None:
+        return
+    from riser_core.errors import RiserError
+    from riser_core.runs.simulation import Scenario
+
+    try:
+        sc = Scenario(dict(params), 1.0)
+    except RiserError:
+        return
+    for obj in (sc.plant, sc.controller, sc.actuator, sc.faults, sc.sensors):
+        obj.warm_up()
+
+
+class ForkedChild:
+    """A forked node process, with the part of subprocess.Popen's interface a launcher uses: pid, returncode,
+    poll, wait, send_signal, kill; and release (let it start its node)."""
+
+    def __init__(self, pid: int, go_fd: int) -> None:
+        self.pid = pid
+        self.returncode: int | None = None
+        self._go: int | None = go_fd
+
+    def release(self) -> None:
+        """Let the child go on to rclpy.init and its node (once; closing the pipe without this ends it)."""
+        if self._go is not None:
+            try:
+                os.write(self._go, b"g")
+            except OSError:  # the child is gone already: its exit status says why
+                pass
+            os.close(self._go)
+            _held.discard(self._go)
+            self._go = None
+
+    @property
+    def released(self) -> bool:
+        return self._go is None
+
+    def abandon(self) -> None:
+        """End a child that was never released: its pipe closed unwritten, it exits (status 0) without a node."""
+        if self._go is not None:
+            os.close(self._go)
+            _held.discard(self._go)
+            self._go = None
+
+    def poll(self) -> int | None:
+        if self.returncode is None:
+            pid, status = os.waitpid(self.pid, os.WNOHANG)
+            if pid == self.pid:
+                self.returncode = os.waitstatus_to_exitcode(status)  # -N: ended by signal N, as Popen
+                self.abandon()
+        return self.returncode
+
+    def wait(self, timeout: float | None = None) -> int:
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while self.poll() is None:
+            if deadline is not None and time.monotonic() > deadline:
+                raise subprocess.TimeoutExpired(f"forked node {self.pid}", timeout or 0.0)
+            time.sleep(0.01)
+        assert self.returncode is not None
+        return self.returncode
+
+    def send_signal(self, sig: int) -> None:
+        if self.poll() is None:  # not reaped: the PID is still this child's (a zombie at worst)
+            os.kill(self.pid, sig)
+
+    def kill(self) -> None:
+        import signal
+
+        self.send_signal(signal.SIGKILL)
+
+
+def fork_node(name: str, module: str, argv: Sequence[str], env: Mapping[str, str], log: Path,
+              preexec: Callable[[], None] | None = None) -> ForkedChild | None:
+    """Fork a child that runs `module`'s main(argv) with `env` as its environment, stdout and stderr to `log`,
+    `preexec` (PR_SET_PDEATHSIG, scheduling) applied, once released; None where forking is not safe (a thread
+    besides the main one) or turned off."""
+    if not enabled() or threading.active_count() > 1:
+        return None
+    sys.stdout.flush()
+    sys.stderr.flush()
+    go_r, go_w = os.pipe()
+    gc.collect()
+    gc.freeze()  # what was imported stays shared with the children (no copy on a collector's write)
+    pid = os.fork()
+    if pid:
+        gc.unfreeze()
+        os.close(go_r)
+        _held.add(go_w)
+        return ForkedChild(pid, go_w)
+    for held in (go_w, *_held):  # another child's pipe open here would keep it from seeing the launcher end
+        os.close(held)
+    _child(name, module, list(argv), dict(env), log, go_r, preexec)  # never returns
+    raise AssertionError("unreachable")
+
+
+def _child(name: str, module: str, argv: list[str], env: dict[str, str], log: Path, go_r: int,
+           preexec: Callable[[], None] | None) -> None:
+    code = 1
+    try:
+        fd = os.open(log, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        os.dup2(fd, 1)
+        os.dup2(fd, 2)
+        os.close(fd)
+        null = os.open(os.devnull, os.O_RDONLY)
+        os.dup2(null, 0)
+        os.close(null)
+        for stream in (sys.stdout, sys.stderr):  # a line in the log as soon as it is printed, even before a SIGKILL
+            stream.reconfigure(line_buffering=True)  # type: ignore[attr-defined]
+        _libc.prctl(PR_SET_NAME, ctypes.c_char_p(name.encode()[:15]), 0, 0, 0)
+        if preexec is not None:
+            preexec()
+        if os.read(go_r, 1) != b"g":  # the launcher closed the pipe without releasing: it is ending
+            os._exit(0)
+        os.close(go_r)
+        os.environ.clear()
+        os.environ.update(env)
+        sys.argv = argv
+        result = importlib.import_module(module).main(argv)
+        code = int(result or 0)
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    except KeyboardInterrupt:  # Ctrl-C at the terminal before the node's own handlers: end quietly, as a node does
+        code = 0
+    except BaseException:  # noqa: BLE001 - a child must end here, never return into the launcher's code
+        traceback.print_exc()
+        code = 1
+    finally:
+        try:
+            sys.stdout.flush()
+            sys.stderr.flush()
+        finally:
+            os._exit(code)
