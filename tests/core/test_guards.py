@@ -184,7 +184,7 @@ def test_a_stall_of_the_controller_itself_is_not_a_silence_of_its_sensors():
     """A controller process that did not run for 1.5 s (stopped, or starved by a loaded machine) reads the
     messages queued meanwhile before it calls a sensor silent: a sample half in when it stalled completes and
     reaches the law; a sensor silent while the controller runs is still called stale after stale_timeout."""
-    guard = InputGuard(GuardConfig(PERIOD_NS, 1.0, "hold", 1e5))  # lockstep: 2 hil.resend_timeout
+    guard = InputGuard(GuardConfig(PERIOD_NS, 1.0, "hold", 1e5))
     assert guard.cfg.check_period == 0.25
     for i in range(3):
         guard.sensor_seen(i, 0, 1.0)
@@ -210,7 +210,7 @@ def test_a_stall_of_the_controller_itself_is_not_a_silence_of_its_sensors():
 
 def test_guard_parameters_are_checked_and_lockstep_waits_for_a_resend():
     params = params_with()
-    assert GuardConfig.from_params(params, PERIOD_NS).stale_timeout == 2 * params["hil.resend_timeout"]
+    assert GuardConfig.from_params(params, PERIOD_NS).stale_timeout == 4 * params["hil.resend_timeout"] == 2.0
     rt = params_with("hil.mode=realtime")
     assert GuardConfig.from_params(rt, PERIOD_NS).stale_timeout == rt["guard.stale_timeout"] == 0.2
     for sets, msg in ((["guard.safe_command=zero"], "guard.safe_command: 'zero' is not allowed; allowed: one of hold, ramp"),

@@ -19,9 +19,10 @@ fault stays deterministic. Stale is wall time because it is about the wiring, no
 the plant keeps sampling and a silent sensor leaves samples incomplete; in lockstep simulation time
 stands still while a sample waits, so a sample that cannot complete would stall the loop forever: after
 the timeout it is answered with the safe command and the loop goes on without the dead sensor's data. In
-lockstep the timeout is at least twice hil.resend_timeout (the plant has re-sent the sample and the sensor
-still said nothing), so that a scheduling stall of a loaded machine between two sensor messages of one
-sample is not taken for a dead sensor (that would change a lockstep run). Staleness starts counting at the
+lockstep the timeout is at least four hil.resend_timeout (the plant has re-sent the sample three times and
+the sensor still said nothing), so that a scheduling stall of a loaded machine between two sensor messages
+of one sample, or a topic standing still until the middleware repairs a sample it lost, is not taken for a
+dead sensor (that would change a lockstep run). Staleness starts counting at the
 first complete sample: before it the graph is still being discovered. Silence is measured in the controller's
 own awake time: the caller checks every `check_period`, so a longer gap between two calls means the controller
 itself did not run (a process stalled by a loaded machine, or stopped) and could not have heard the sensors;
@@ -54,6 +55,9 @@ REASONS = ("nonfinite", "duplicate", "out_of_order", "stale")
 # reasons that start an episode of bad input (logged once, reported held on /diagnostics until good input
 # returns); a duplicate is the plant's lockstep re-send, answered with the same command: counted only
 EPISODE_REASONS = ("nonfinite", "out_of_order", "stale")
+# lockstep: a sensor is silent only after this many hil.resend_timeout without a complete sample (the floor of
+# guard.stale_timeout there)
+LOCKSTEP_RESENDS = 4.0
 
 
 @dataclass(frozen=True)
@@ -78,10 +82,11 @@ class GuardConfig:
 
     @classmethod
     def from_params(cls, params: Mapping, period_ns: int) -> GuardConfig:
-        """guard.* of the parameters; in lockstep (hil.mode) the stale timeout is >= 2 hil.resend_timeout."""
+        """guard.* of the parameters; in lockstep (hil.mode) the stale timeout is >= LOCKSTEP_RESENDS
+        hil.resend_timeout."""
         stale = float(params["guard.stale_timeout"])
         if str(params["hil.mode"]) == "lockstep" and math.isfinite(stale) and stale > 0:
-            stale = max(stale, 2.0 * float(params["hil.resend_timeout"]))
+            stale = max(stale, LOCKSTEP_RESENDS * float(params["hil.resend_timeout"]))
         return cls(period_ns, stale, str(params["guard.safe_command"]), float(params["guard.ramp_rate"]))
 
     @property
