@@ -154,18 +154,20 @@ def test_the_bag_shows_the_gap_zero_thrust_and_the_rejoined_controller(crash_run
     plant = {rosbag2.stamp_ns(m): dict(zip(m.name, m.position)) for _, m in bag.decoded("/riser/plant/state")}
     stamps = np.array(sorted(plant))
     assert np.all(np.diff(stamps) == 50_000_000)  # the plant ran on through the gap: every output row
-    # the thrust the plant applied in the gap: the last thrust held, then zero (the watchdog's, or the plant's own
-    # after hil.thrust_timeout without a report) until the new commands, never anything else. In realtime the row
-    # at which it switches depends on the machine (a process stalled by load closes the samples it missed at once,
-    # on the thrust in force); the plant guarantees it by hil.thrust_timeout (1 s, wall) after the last report
-    # received, which is no more than that timeout behind its stamp (older ones it ignores): 0.5 + 1 + 1 s here
+    # the thrust the plant applied in the gap: thrusts the actuator reported for commands before it (in realtime
+    # a late sample holds the latest thrust received; on a loaded machine the loop runs up to ~0.5 s behind the
+    # plant, so the rows after the last command still show the thrusts of the commands before it, arriving late),
+    # then zero (the watchdog's, or the plant's own after hil.thrust_timeout without a report) until the new
+    # commands, never anything else. The plant guarantees the zero by hil.thrust_timeout (1 s, wall) after the
+    # last report received, which is no more than that timeout behind its stamp (older ones it ignores): 2.5 s
+    answers = {m.wrench.force.x for _, m in bag.decoded("/riser/thrust") if rosbag2.stamp_ns(m) <= cmd[k]}
     gap_rows = [(s, plant[s]["tau"]) for s in stamps if cmd[k] < s < cmd[k + 1]]
     first_zero = next((i for i, (_, t) in enumerate(gap_rows) if t == 0.0), None)
     assert first_zero is not None, gap_rows[:5]
     held, zero = gap_rows[:first_zero], gap_rows[first_zero:]
     print(f"zero thrust applied {(zero[0][0] - cmd[k]) / 1e9:.3f} s after the last command, "
-          f"{len(zero)} rows until the new commands")
-    assert len({t for _, t in held}) <= 1 and all(t == 0.0 for _, t in zero), gap_rows
+          f"{len(zero)} rows until the new commands; held before it: {sorted({t for _, t in held})}")
+    assert all(t in answers for _, t in held) and all(t == 0.0 for _, t in zero), gap_rows
     assert zero[0][0] - cmd[k] <= 2.5e9, (zero[0][0], cmd[k])
     zeros = [m.wrench.force.x for _, m in bag.decoded("/riser/thrust") if cmd[k] < rosbag2.stamp_ns(m) < cmd[k + 1]]
     assert zeros and all(z == 0.0 for z in zeros)
