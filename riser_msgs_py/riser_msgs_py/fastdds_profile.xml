@@ -9,6 +9,11 @@
   probe) or several participants starting at once then waits up to one announcement period, or longer, before
   an older participant and a newcomer see each other. Here: the ports of 32 participant ids, and an
   announcement every 0.25 s (about 0.1 kB per participant and peer port on the loopback, four times a second).
+
+  Every data writer (a ROS publisher) heartbeats its unacknowledged samples every 0.1 s instead of Fast DDS's
+  3 s: a reliable reader that missed a sample (its process stalled by a loaded machine, or stopped) delivers
+  nothing newer on that topic until the repair, which the writer's heartbeat starts. In a 100 Hz loop that
+  must be a tenth of a second, not three. A heartbeat is sent only while a sample is unacknowledged.
   Everything else is Fast DDS's default: shared memory and UDPv4, as its built-in transports.
 -->
 <dds xmlns="http://www.eprosima.com">
@@ -42,5 +47,13 @@
         </builtin>
       </rtps>
     </participant>
+    <data_writer profile_name="riser_twin_writer_default" is_default_profile="true">
+      <times>
+        <heartbeatPeriod>
+          <sec>0</sec>
+          <nanosec>100000000</nanosec>
+        </heartbeatPeriod>
+      </times>
+    </data_writer>
   </profiles>
 </dds>

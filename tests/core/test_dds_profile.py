@@ -1,5 +1,6 @@
 """The project's Fast DDS profile (riser_msgs_py.dds_profile): named only where no profile and no other middleware
-is chosen, installed with the package, and saying what its docstring says (32 peer ports, 0.25 s announcements)."""
+is chosen, installed with the package, and saying what its docstring says (32 peer ports, 0.25 s announcements,
+writers heartbeating every 0.1 s)."""
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
@@ -35,3 +36,13 @@ def test_the_profile_file_is_the_default_participant_with_32_peer_ports_and_quar
     assert all(int(descriptors[t].findtext("f:maxInitialPeersRange", namespaces=NS)) == 32 for t in used)
     lease = rtps.find("f:builtin/f:discovery_config/f:leaseAnnouncement", NS)
     assert int(lease.findtext("f:sec", namespaces=NS)) + int(lease.findtext("f:nanosec", namespaces=NS)) * 1e-9 == 0.25
+
+
+def test_every_data_writer_heartbeats_its_unacknowledged_samples_every_tenth_of_a_second():
+    """Fast DDS's default is 3 s: a reliable reader that missed a sample delivers nothing newer on the topic until
+    the repair the writer's heartbeat starts."""
+    root = ET.parse(dds_profile.PROFILE).getroot()
+    (writer,) = root.findall("f:profiles/f:data_writer", NS)
+    assert writer.get("is_default_profile") == "true"
+    period = writer.find("f:times/f:heartbeatPeriod", NS)
+    assert int(period.findtext("f:sec", namespaces=NS)) + int(period.findtext("f:nanosec", namespaces=NS)) * 1e-9 == 0.1
