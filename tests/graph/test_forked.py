@@ -61,7 +61,8 @@ def test_forked_children_run_the_modules_main_with_their_own_log_status_and_name
     (tmp_path / "launcher.py").write_text(LAUNCHER)
     out = tmp_path / "out"
     out.mkdir()
-    env = {"PYTHONPATH": f"{tmp_path}:" + ":".join(p for p in sys.path if p), "PATH": "/usr/bin:/bin"}
+    env = {"PYTHONPATH": f"{tmp_path}:" + ":".join(p for p in sys.path if p), "PATH": "/usr/bin:/bin",
+           "RISER_HIL_FORK": "1"}
     res = subprocess.run([sys.executable, str(tmp_path / "launcher.py"), str(out)], capture_output=True, text=True,
                          timeout=120, env=env, cwd=tmp_path)
     assert res.returncode == 0, res.stdout + res.stderr
@@ -81,14 +82,18 @@ def test_forked_children_run_the_modules_main_with_their_own_log_status_and_name
     assert "stand-in" not in res.stdout  # nothing of a child's output reaches the launcher's
 
 
-def test_fork_is_refused_once_the_launcher_has_a_second_thread(tmp_path):
+def test_fork_is_refused_once_the_launcher_has_a_second_thread_and_is_off_by_default(tmp_path):
     code = textwrap.dedent('''
-        import threading, time
+        import os, threading, time
         from riser_plant.bringup import forked
+        assert forked.enabled()
         t = threading.Thread(target=time.sleep, args=(5,), daemon=True)
         t.start()
         print(forked.fork_node("x", "json", ["json"], {}, "/dev/null") is None)
+        os.environ.pop("RISER_HIL_FORK")
+        print(forked.enabled())
     ''')
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
-                         env={"PYTHONPATH": ":".join(p for p in sys.path if p), "PATH": "/usr/bin:/bin"})
-    assert res.stdout.strip() == "True", res.stdout + res.stderr
+                         env={"PYTHONPATH": ":".join(p for p in sys.path if p), "PATH": "/usr/bin:/bin",
+                              "RISER_HIL_FORK": "1"})
+    assert res.stdout.split() == ["True", "False"], res.stdout + res.stderr

@@ -49,11 +49,11 @@ def ros_ctx(tmp_path, monkeypatch):
 
 @pytest.mark.parametrize("case", list(EQUALITY_CASES))
 def test_lockstep_run_reproduces_the_headless_run_to_the_last_bit(tmp_path, case):
-    """Both ways riser-hil starts its nodes give the headless numbers: forked from the warmed launcher (the
-    default; the HIL case) and exec'd as `python -m <module>` (RISER_HIL_FORK=0; the paper's case)."""
+    """Both ways riser-hil starts its nodes give the headless numbers: exec'd as `python -m <module>` (the
+    default; the paper's case) and forked from the warmed launcher (RISER_HIL_FORK=1; the HIL case)."""
     env = ros_env(tmp_path)
-    if case == "adaptive_inverse_sd-1ms":
-        env["RISER_HIL_FORK"] = "0"
+    if case == "thruster.yaml-10ms":
+        env["RISER_HIL_FORK"] = "1"
     res = riser_hil(tmp_path, env, *COMMON_ARGS, *EQUALITY_CASES[case][0], "--out", str(tmp_path / "hil"))
     assert res.returncode == 0, res.stderr + res.stdout
     assert_reproduces_headless(tmp_path / "hil", case)
@@ -305,6 +305,7 @@ def _simulated(progress: Path) -> float:
 
 def test_stopping_the_launcher_leaves_no_process_behind(tmp_path):
     env = ros_env(tmp_path)
+    env["RISER_HIL_FORK"] = "1"  # the nodes forked: their parent and names checked below
     out = tmp_path / "run"
     progress = tmp_path / "riser-hil.stderr"
     with open(progress, "w") as fh:

@@ -9,10 +9,11 @@ that: the same module's `main` with the same command line, in a process of its o
 signals, exit status, and the node name as its process name: `ps -o comm`, top).
 
 Forking is only safe before the launcher has a ROS context or threads of its own: `fork_node` returns None
-then, and the caller starts the node with exec as before. A forked child waits on a pipe until `release()`:
+then, and the caller starts the node with exec. A forked child waits on a pipe until `release()`:
 the launcher brings up its own DDS participant first (discovery is quicker when a newcomer finds the others
-already there). RISER_HIL_FORK=0 in the environment turns forking off (every node exec'd, for a debugger or
-a profiler that wants a node's own command line).
+already there). Forking is opt-in, RISER_HIL_FORK=1 in the environment: once in seven suite runs a forked
+controller outlived its SIGKILLed launcher for more than 30 s (its parent-death SIGTERM delivered, the process
+still running), which an exec'd node never did; until that is understood, riser-hil execs its nodes.
 """
 from __future__ import annotations
 
@@ -34,8 +35,8 @@ _held: set[int] = set()  # write ends of the pipes of children not yet released 
 
 
 def enabled() -> bool:
-    """Forking is on unless RISER_HIL_FORK=0."""
-    return os.environ.get("RISER_HIL_FORK", "1") != "0"
+    """Forking is on with RISER_HIL_FORK=1 (off by default)."""
+    return os.environ.get("RISER_HIL_FORK", "0") == "1"
 
 
 def warm(modules: Sequence[str], params: Mapping | None) -> None:

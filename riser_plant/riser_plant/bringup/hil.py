@@ -36,6 +36,7 @@ from riser_plant.drivers.modbus import bringup as hil_modbus
 from riser_plant.bringup.monitor import Monitor
 from riser_plant.bringup.results import expected_nodes, report, startup_figures, write_results
 from riser_plant.bringup.rt_tuning import CpuLatencyRequest, check_fifo, scheduling_of
+from riser_plant.bringup import forked
 from riser_plant.bringup.supervisor import EXIT_FAILED, drain, follow_run, interrupt_flag, ros_env, start_nodes, wall_limit
 from riser_plant.graph import NODES
 from riser_plant.live_node import add_live_args, start_live
@@ -141,10 +142,11 @@ def _run_graph(args: argparse.Namespace, params: dict, out: Path, param_file: Pa
 
     use_project_profile()  # this launcher's participant and every child's (they inherit the environment)
     env = ros_env()
-    # the nodes forked (bringup/forked.py) before this process has a ROS context, waiting; then this launcher's
-    # participant and monitor, then the nodes released: DDS discovery is fast when the newcomer finds the others
-    # already there, and 2-3 s slower when two participants start at the same moment
-    children = start_nodes(args, out, param_file, env, params)
+    # this launcher's participant and monitor first, the nodes after: DDS discovery is fast when the newcomer
+    # finds the others already there, and 2-3 s slower when two participants start at the same moment. Forked
+    # nodes (bringup/forked.py, RISER_HIL_FORK=1) are forked before this process has a ROS context and wait
+    # until it has one
+    children = start_nodes(args, out, param_file, env, params) if forked.enabled() else None
     try:
         rclpy.init(args=None)
         node = Node("riser_hil")
@@ -152,8 +154,11 @@ def _run_graph(args: argparse.Namespace, params: dict, out: Path, param_file: Pa
         executor = make_executor()
         executor.add_node(node)
     except BaseException:
-        children.stop()
+        if children is not None:
+            children.stop()
         raise
+    if children is None:
+        children = start_nodes(args, out, param_file, env, params)
     children.release()
     mon.spawned_wall = time.monotonic()
     scheduling = {name: "{} {}".format(*scheduling_of(pid)) for name, pid in children.pids.items()}
