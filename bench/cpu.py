@@ -42,6 +42,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from riser_plant.graph import NODES
+
 REPO = Path(__file__).resolve().parents[1]
 BASELINE = REPO / "bench" / "cpu_baseline.json"
 CLK_TCK = os.sysconf("SC_CLK_TCK")
@@ -107,8 +109,8 @@ def descendants(pid: int) -> list[int]:
 
 
 # a node riser-hil forked (riser_plant/bringup/forked.py) has the launcher's command line and its node name as
-# its process name (comm: 15 bytes)
-FORKED_ROLES = {"plant": "plant", "backlash_actuator"[:15]: "actuator", "controller": "controller", "twin": "twin"}
+# its process name (comm: 15 bytes): the graph's node names (riser_plant.graph) mapped to their modules' roles
+FORKED_ROLES = {**{name[:15]: ROLES[module] for name, (module, _) in NODES.items()}, "twin": "twin"}
 
 
 def role_of(pid: int) -> str | None:

@@ -74,9 +74,7 @@ class ForkedChild:
                 os.write(self._go, b"g")
             except OSError:  # the child is gone already: its exit status says why
                 pass
-            os.close(self._go)
-            _held.discard(self._go)
-            self._go = None
+            self.abandon()  # the pipe's work is done: closed, as for a child never released
 
     @property
     def released(self) -> bool:
