@@ -402,9 +402,12 @@ class Estimator:
         init = np.concatenate((W @ x0, [0.0]))
         self.profile_rows = np.vstack((np.zeros((1, n)), np.hstack((V[:N], np.zeros((N, 1))))))  # p_0..p_N
         ring = np.zeros((3, int(timing[:, 1].max()) + 1))
-        self.arrays = EstimatorArrays(np.ones(1, dtype=np.int64), Phi, Gam, C, np.ascontiguousarray(gains), timing,
-                                      np.ascontiguousarray(Out), init, np.zeros(n), np.zeros(n), ring, np.zeros(1),
-                                      np.zeros(2, dtype=np.int64), np.zeros((0, n)))
+        # C-contiguous matrices only: a view's layout ('A') is another numba type, a second compilation of the
+        # fused loops for every run with the filter on (tests/core/test_compile_all.py)
+        C_ = np.ascontiguousarray
+        self.arrays = EstimatorArrays(np.ones(1, dtype=np.int64), C_(Phi), Gam, C, C_(gains), timing, C_(Out), init,
+                                      np.zeros(n), np.zeros(n), ring, np.zeros(1), np.zeros(2, dtype=np.int64),
+                                      np.zeros((0, n)))
 
     @property
     def on(self) -> bool:

@@ -1,0 +1,36 @@
+"""`make kernels` (riser_core.compile_all) compiles each fused loop once, and that one compilation serves every
+case it drives.
+
+numba compiles a kernel again for every new combination of argument types, and an array's memory layout is part
+of its type: one matrix handed over as a non-contiguous view ('A' layout) instead of a C-contiguous array makes
+a second specialisation of the whole fused loop, about 20 s of CPU per integrator in the set-up and in every
+process that meets that case before the cache holds it.
+"""
+from __future__ import annotations
+
+import numba
+import pytest
+
+from riser_core.compile_all import CASES, GROUPS
+from riser_core.params import load_params
+from riser_core.runs.simulation import Scenario
+
+
+def fused_loop_types(name: str, period: float, files: tuple[str, ...], integrator: str) -> tuple:
+    """numba's types of the object arrays a headless run hands to its fused loop (runs/simulation.run)."""
+    params = load_params(files, sets=[f"control.controller={name}", f"control.period={period}",
+                                      f"grid.integrator={integrator}", "output.period=0.01"])
+    sc = Scenario(params, 0.02)
+    return tuple(numba.typeof(a) for a in (sc.plant.arrays, sc.controller.arrays, sc.actuator.arrays,
+                                           sc.faults.arrays, sc.sensors.arrays))
+
+
+@pytest.mark.parametrize("integrator", GROUPS)
+def test_every_case_of_the_kernel_compile_shares_one_specialisation_of_the_fused_loop(integrator: str) -> None:
+    seen: dict[tuple, str] = {}
+    for name, period, files in CASES:
+        if integrator == "exact" and period == 0.0:
+            continue  # the exact integrator needs a sampled controller
+        seen.setdefault(fused_loop_types(name, period, files, integrator), f"{name} {files}")
+    assert len(seen) == 1, (f"{len(seen)} different argument types of the {integrator} fused loop, each a compilation "
+                            f"of its own: {list(seen.values())}")
