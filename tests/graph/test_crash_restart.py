@@ -63,7 +63,7 @@ def crash_run(tmp_path_factory):
             wait_until(lambda: checkpoint_stamp(ckpt) >= KILL_AT * 1e9, 240, f"checkpoint at t >= {KILL_AT} s", spin, procs)
             pids = json.loads((out / "logs" / "pids.json").read_text())
             subprocess.run(["kill", "-KILL", str(pids["controller"])], check=True)  # only the one we mean
-            killed_wall = time.monotonic()
+            killed_wall, facts["killed_epoch_ns"] = time.monotonic(), time.time_ns()
             wait_until(lambda: "controller exited" in (tmp / "hil.log").read_text(), 30, "restart hint", spin, procs)
             # the file is final once its writer is dead (a last write completed or never started)
             wait_until(lambda: not pid_alive(pids["controller"]), 30, "the killed controller gone", spin, procs)
@@ -95,6 +95,23 @@ def crash_run(tmp_path_factory):
             facts["restarted_status"] = stop(restarted)
     facts.update(out=out, bag=bag, tmp=tmp, reports=reports, killed_wall=killed_wall)
     return facts
+
+
+def bag_account(crash_run) -> str:
+    """What the bag holds per topic (count, last log time after the SIGKILL or before it) and the end of the
+    recorder's log: the evidence an assertion on the bag prints, so a bag that ends early says whether the
+    recorder stopped taking messages or never got them."""
+    bag = rosbag2.open_bag(crash_run["bag"])
+    last: dict[str, tuple[int, int]] = {}
+    for topic, log_ns, _ in bag.messages():
+        n, _ = last.get(topic, (0, 0))
+        last[topic] = (n + 1, log_ns)
+    killed_ns = crash_run["killed_epoch_ns"]
+    rows = [f"  {t}: {n} messages, the last {(ns - killed_ns) / 1e9:+.2f} s from the SIGKILL (wall)"
+            for t, (n, ns) in sorted(last.items())]
+    logs = crash_run["out"] / "logs" / "recorder.log"
+    tail = logs.read_text(errors="replace").splitlines()[-8:] if logs.is_file() else ["(no recorder.log)"]
+    return "\n".join(["bag:", *rows, "recorder.log:", *tail])
 
 
 def test_diagnostics_from_every_node_about_once_a_second(crash_run):
@@ -145,7 +162,8 @@ def test_the_bag_shows_the_gap_zero_thrust_and_the_rejoined_controller(crash_run
     gaps = np.diff(cmd)
     k = int(np.argmax(gaps))
     resumed_at = crash_run["checkpoint"]["stamp_ns"]
-    assert gaps[k] > 50 * 10_000_000, gaps[k]  # more than the 0.5 s watchdog timeout without a command
+    # more than the 0.5 s watchdog timeout without a command
+    assert gaps[k] > 50 * 10_000_000, f"longest gap {gaps[k]} ns\n{bag_account(crash_run)}"
     # the file holds the last checkpoint its background writer finished (riser_core.control.checkpoint): one
     # output period behind the last command, or more while a write was in flight when the SIGKILL came (seen:
     # 60 ms behind on a quiet machine) or the writer thread waited its turn; never by the watchdog timeout
@@ -179,7 +197,8 @@ def test_the_restarted_controller_resumed_the_checkpointed_estimates(crash_run):
     assert f"(t = {ck['stamp_ns'] / 1e9:g} s)" in log and "resumed from" in log
     bag = rosbag2.open_bag(crash_run["bag"])
     rows = sorted((rosbag2.stamp_ns(m), dict(zip(m.name, m.position))) for _, m in bag.decoded("/riser/controller/state"))
-    first_after = next(r for s, r in rows if s > ck["stamp_ns"] + 0.6e9)
+    first_after = next((r for s, r in rows if s > ck["stamp_ns"] + 0.6e9), None)
+    assert first_after is not None, f"no controller state 0.6 s after the checkpoint\n{bag_account(crash_run)}"
     from riser_core.control.controllers import Controller
     from riser_core.params import read_yaml
 
@@ -223,7 +242,7 @@ def test_bag_diagnostics_decode_with_rosbags(crash_run):
             for st in reader.deserialize(raw, con.msgtype).status:
                 names.add(st.name)
                 levels.add((st.name, int(st.level)))
-    assert set(NODES) <= names and ("backlash_actuator", 2) in levels
+    assert set(NODES) <= names and ("backlash_actuator", 2) in levels, (levels, bag_account(crash_run))
 
 
 def test_sigterm_closes_a_complete_bag(tmp_path):
