@@ -42,7 +42,7 @@ SKIPPED = "SKIPPED"  # every test of the mutant skipped here (neither caught nor
 class Mutant:
     name: str
     area: str  # laws | actuator | stencil | loads | metrics | design | message | faults | guard | seam | restart | diag
-    #            | multihost | exact | sweep | estimator | sensors
+    #            | multihost | exact | sweep | estimator | sensors | pacing
     file: str
     old: str
     new: str
@@ -58,6 +58,8 @@ DS = "src/riser_core/design.py"
 CV = "riser_msgs_py/riser_msgs_py/convert.py"
 MT, SEAM_PY = "riser_plant/riser_plant/drivers/modbus/thruster.py", "riser_plant/riser_plant/drivers/seam.py"
 SEAM = "tests/conformance/test_seam.py::"
+PLANT_NODE = "riser_plant/riser_plant/plant_node.py"
+RT_PACING = "tests/graph/test_ros_graph.py::test_realtime_closes_its_samples_on_time_at_rtf_1"
 F = "src/riser_core/faults.py"
 CK, DG = "src/riser_core/control/checkpoint.py", "riser_msgs_py/riser_msgs_py/diagnostics.py"
 SUPERVISOR = "riser_plant/riser_plant/bringup/supervisor.py"
@@ -228,6 +230,15 @@ MUTANTS = (
            "Diagnostics.raise_level never raises the level: every event is reported as OK"),
     Mutant("late_rule_never_warns", "diag", DG, "    if frac > LATE_WARN:", "    if frac > 1.0:",
            "late samples above 1 % in a report period are not a WARN"),
+    # ---- realtime pacing of the plant ----
+    Mutant("plant_paced_ahead", "pacing", PLANT_NODE,
+           "due = int((time.monotonic() - self.start_wall) * self.rtf / self.period)",
+           "due = int(10 * (time.monotonic() - self.start_wall) * self.rtf / self.period)",
+           "the realtime plant closes its samples ten times faster than their instants", (RT_PACING,)),
+    Mutant("plant_wakes_a_period_late", "pacing", PLANT_NODE,
+           "return self.start_wall + (self.k + 1) * self.period / self.rtf - time.monotonic()",
+           "return self.start_wall + (self.k + 2) * self.period / self.rtf - time.monotonic()",
+           "the realtime plant wakes one period after each sample instant (two samples closed at once)", (RT_PACING,)),
     # ---- multi-host ----
     Mutant("external_node_started_anyway", "multihost", SUPERVISOR, "        if name in external:  # started by the user",
            "        if name in ():  # started by the user", "riser-hil --external plant starts its own plant as well",

@@ -108,6 +108,9 @@ class PlantNode(Node):
         self.latency = LatencyLog()
         self.pending_monitoring: tuple | None = None  # (stamp ns, state, p, metrics) not yet published
         self.late = 0
+        # consecutive late samples now and the longest such run: a stall of the machine is one long run, a plant
+        # paced wrongly is late all along (ahead of its instants) or every other sample (a period behind)
+        self.late_run = self.late_run_max = 0
         self.last_sent_wall = 0.0
         self.thrust_timeout = float(self.params["hil.thrust_timeout"])
         # realtime: a thrust stamped this far behind the current sample is a stale report (one held up in the
@@ -291,8 +294,11 @@ class PlantNode(Node):
         while not self.finished and self.k < due:
             if self.latest_thrust is not None and self.latest_thrust[0] >= self.t_ns:
                 self.tau = self.latest_thrust[1]
+                self.late_run = 0
             else:
                 self.late += 1
+                self.late_run += 1
+                self.late_run_max = max(self.late_run_max, self.late_run)
                 if self.latest_thrust is not None:  # the thruster's latest output: the previous sample's thrust,
                     self.tau = self.latest_thrust[1]  # or the zero of the actuator's watchdog (stamped by its clock)
             if time.monotonic() - self.last_thrust_wall > self.thrust_timeout:
@@ -365,7 +371,8 @@ class PlantNode(Node):
         self.fault_report.final(self.t_ns)
         p50, p99 = self.latency.percentiles(50, 99)
         self.get_logger().info(
-            f"run complete: t = {self.t_ns / 1e9:g} s, {self.k} samples, late {self.late}, latency p50 "
+            f"run complete: t = {self.t_ns / 1e9:g} s, {self.k} samples, late {self.late} (longest run "
+            f"{self.late_run_max}), latency p50 "
             f"{1e3 * p50:.3f} ms p99 {1e3 * p99:.3f} ms max {1e3 * self.latency.max:.3f} ms, "
             f"{self.t_ns / 1e9 / (time.monotonic() - self.start_wall):.2f}x real time")
 
@@ -394,6 +401,7 @@ class PlantNode(Node):
         state = ("diverged" if "diverged" in self.diag.held else "finished" if self.finished else
                  "running" if self.started else "waiting for the graph")
         return {"state": state, "samples": self.k, "late_samples": self.late, "late_last_period": int(late),
+                "late_run_max": self.late_run_max,
                 "sample_rate_hz": round(samples / self.window.span, 3) if self.window.span > 0 else 0.0,
                 "expected_rate_hz": round(expected, 3), "t_s": self.t_ns / 1e9,
                 "latency_mean_ms": round(1e3 * float(lat.mean()), 4) if lat.size else "nan",

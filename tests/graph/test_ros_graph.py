@@ -5,6 +5,7 @@ from __future__ import annotations
 import ast
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -173,17 +174,23 @@ def test_realtime_closes_its_samples_on_time_at_rtf_1(tmp_path):
     samples before their thrust arrives (10x ahead: 84-97 % late), one that wakes a period late closes two at
     once, the first unanswered (50 % late). A run ahead by less than the round-trip margin (2x) answers in time
     and is not seen here: only a wall clock sees it (bench/hil.py measures the pacing rate). The test above
-    shows the plant never waits for a thrust."""
+    shows the plant never waits for a thrust. A stall of the machine (seen: 158 late samples of 300 in the
+    suite's timing phase on a VM whose neighbours took the cores) is one run of consecutive late samples, which
+    the plant reports as its longest run: the late samples outside it are what pacing decides; mispacing makes
+    them spread over the run, a burst of its own no longer than the stall it is."""
     env = ros_env(tmp_path)
     res = riser_hil(tmp_path, env, "--mode", "realtime", "--rtf", "1", "--controller", "he2011", "--control-period",
                     "0.01", "--duration", "3", "--no-figures", "--out", str(tmp_path / "rt"))
     assert res.returncode == 0, res.stderr
     log = (tmp_path / "rt" / "logs" / "plant.log").read_text()
     assert "run complete: t = 3 s, 300 samples, late " in log
-    late = int(log.split("300 samples, late ")[1].split(",")[0])
+    late, longest = map(int, re.search(r"300 samples, late (\d+) \(longest run (\d+)\)", log).groups())
     summary = json.loads((tmp_path / "rt" / "summary.json").read_text())
     assert summary["hil"]["plant"]["samples"] == 300 and summary["hil"]["plant"]["late_samples"] == late
-    assert late < 100  # a third: a loaded machine needs a 1 s stall to get there, mispacing gets past it
+    print(f"late samples {late} of 300, the longest run {longest}")
+    # apart from one stall of the machine (up to 2 s), a fifth of the samples late at most (quiet: 0-16 in all);
+    # mispacing is far past it (10x ahead: 127 outside the longest run; a period behind: 143, every other sample)
+    assert late - longest < 60 and longest < 200, (late, longest)
     trace = read_trace(tmp_path / "rt" / "trace.csv")  # every output period received, stamped in simulation time
     assert np.array_equal(trace["t"], np.arange(61) * 50_000_000 / 1e9)
     assert summary["metrics"]["duration"] == 3.0
