@@ -246,13 +246,15 @@ def resolve_params(args: argparse.Namespace, default_files: Sequence[str] = ()) 
         value = getattr(args, attr, None)
         if value is not None:
             flags[key] = value
-    from ..faults import read_file  # here: a launcher without a faults file need not import the kernels (numba)
-
     faults = getattr(args, "faults", None)
     if faults is not None:
+        from ..faults import read_file  # only with a faults file: riser_core.faults imports the kernels (numba)
+
         read_file(faults)  # a bad faults file is one line before anything runs
         flags["faults.file"] = str(Path(faults).resolve())
     params = merge(load_params(files, args.set), flags, "command line")
     if params["faults.file"] and faults is None:
+        from ..faults import read_file
+
         read_file(str(params["faults.file"]))
     return params

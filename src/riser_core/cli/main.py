@@ -26,13 +26,16 @@ import json
 import sys
 from pathlib import Path
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from ..tables import registry
 from ..errors import RiserError
 from ..params import Params, load_params, merge, to_ros_yaml, to_template_yaml
-from ..runs.simulation import Result, Scenario, run
 from .common import (EXIT_BAD_INPUT, EXIT_DIVERGED, ErrorParser, Progress, add_params_arg, add_scenario_args, add_set_arg,
                      examples, refuse_existing, resolve_params)
+
+if TYPE_CHECKING:  # the run modules import numba: loaded only by the commands that simulate (--help, params and
+    from ..runs.simulation import Result  # bad parameters answer in a tenth of the time)
 
 # `compare` runs: label -> parameter overrides on top of the user's parameters (from the registry's specs)
 COMPARE_RUNS: dict[str, dict[str, object]] = registry.compare_runs()
@@ -106,6 +109,7 @@ def _run_one(params: Params, duration: float, out: Path, label: str, figures: bo
     """One run into `out`, with the progress line (rate and ETA) on stderr unless `quiet`."""
     from ..runs.figures import run_figures
     from ..runs.outputs import write_outputs
+    from ..runs.simulation import Scenario, run
 
     scenario = Scenario(params, duration)
     warning = registry.divergence_warning(params, scenario.control_period)
@@ -126,9 +130,10 @@ def _divergence_message(result: Result, label: str) -> str:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    params = resolve_params(args)  # before the run modules are imported: a bad parameter answers at once
     from ..runs.outputs import prepare_output_dir
+    from ..runs.simulation import Scenario
 
-    params = resolve_params(args)
     Scenario(params, args.duration)  # every parameter checked before the output folder is made
     refuse_existing(args.out, args.force)
     prepare_output_dir(args.out)
@@ -162,12 +167,11 @@ def metrics_table(rows: dict[str, dict]) -> str:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
+    base = resolve_params(args)  # before the run modules are imported: a bad parameter answers at once
     from ..runs.figures import comparison_figure
-    from ..runs.outputs import summary_dict
+    from ..runs.outputs import prepare_output_dir, summary_dict
+    from ..runs.simulation import Scenario
 
-    from ..runs.outputs import prepare_output_dir
-
-    base = resolve_params(args)
     results: dict[str, Result] = {}
     diverged = []
     for label, overrides in COMPARE_RUNS.items():  # every run's parameters checked before the output folder is made
