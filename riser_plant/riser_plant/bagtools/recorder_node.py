@@ -13,7 +13,9 @@ history. Each message is written with its receive wall time as log time. A timer
 chunk) every `flush_period` s, so a killed recorder loses at most that much. On SIGINT it keeps taking
 what is still in flight, then closes the bag: until nothing arrived for `drain` s, and after a run that
 ended (the plant's final metrics are in, RunEnd) not before every per-sample topic has its last sample;
-bounded by `drain_max` s.
+bounded by `drain_max` s. The log says what the drain took and whether it ended quiet or on its bound (a graph
+still publishing, as after an interrupted realtime run, never falls quiet: what the recorder had not taken by
+then is not in the bag).
 
 Start gate. The plant starts once `hil.expected_monitors` nodes subscribe to /riser/plant/state. The recorder
 subscribes to that topic last, only after every other requested topic has a publisher and a subscription (or
@@ -272,10 +274,18 @@ def main(args=None, drain: float = 0.3, drain_max: float = 5.0) -> int:
         executor.add_node(node)
         while running() and not node.over:
             executor.spin_once(timeout_sec=0.1)
-        end = time.monotonic() + drain_max
+        stopped = time.monotonic()
+        end = stopped + drain_max
+        before = sum(t.count for t in node.writer.topics.values())
         node.last_rx = max(node.last_rx, time.monotonic())  # the quiet spell is counted from the stop on
         while time.monotonic() < end and not node.drained(drain):
             executor.spin_once(timeout_sec=0.02)
+        # how far behind the recorder was when it was stopped: what it still took, and whether the drain ended
+        # on a quiet spell or on its bound (then what was still in flight is not in the bag)
+        taken = sum(t.count for t in node.writer.topics.values()) - before
+        why = "quiet" if node.drained(drain) else f"its {drain_max:g} s bound"
+        node.get_logger().info(f"stopped: {taken} messages taken in {time.monotonic() - stopped:.2f} s of drain, "
+                               f"ended by {why}")
         if not node.run_end.complete({n for n, sub in node.subs.items() if sub.get_publisher_count() > 0}) \
                 and node.run_end.final_ns is not None:
             missing = [t for t, st in node.run_end.last.items() if st < node.run_end.final_ns - 1_000]
