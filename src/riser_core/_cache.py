@@ -7,6 +7,9 @@ tables/registry.py, control/laws.py, plant/actuator.py): an edit there would lea
 in any of its sub-folders, is cached with a stamp that also carries a digest of all the package's modules
 (every sub-folder included): any edit to any of them recompiles.
 
+Every kernel module imports this module before numba (and so before any @njit); numba itself is imported
+here first (`_import_numba`).
+
 Done by putting locators of our own in front of numba's (numba.core.caching.CacheImpl._locator_classes; a
 private list of numba 0.68, pinned in the lock): they answer only for files of this package and otherwise
 behave exactly like numba's own (same cache directories, NUMBA_CACHE_DIR honoured).
@@ -14,6 +17,8 @@ behave exactly like numba's own (same cache directories, NUMBA_CACHE_DIR honoure
 from __future__ import annotations
 
 import hashlib
+import os
+import sys
 from functools import lru_cache
 from pathlib import Path
 
@@ -58,4 +63,25 @@ def _install() -> None:
         locators[:0] = ours
 
 
+def _import_numba() -> None:
+    """Import numba without its optional coverage hook unless a coverage measurement may be running.
+
+    numba imports `coverage` at its own import when that package is installed (numba.misc.coverage_support, so
+    that lines it compiles reach a running measurement). coverage is in the lock (pytest-cov, which colcon needs,
+    requires it), and importing it costs ~0.1 s of CPU in every process that imports numba: each node (part of
+    its start-up), each command line run, each sweep worker, a few hundred processes in a suite run. So numba is
+    imported here, first, with `coverage` hidden for the duration of that import, unless coverage is imported
+    already (pytest-cov) or COVERAGE_PROCESS_START is set (coverage's measurement of subprocesses). `import
+    coverage` works as usual afterwards; only numba's hook is off in such a process."""
+    if "numba" in sys.modules or "coverage" in sys.modules or os.environ.get("COVERAGE_PROCESS_START"):
+        return
+    sys.modules["coverage"] = None  # type: ignore[assignment]  # `import coverage` raises ImportError meanwhile
+    try:
+        import numba  # noqa: F401
+    finally:
+        if "coverage" in sys.modules and sys.modules["coverage"] is None:
+            del sys.modules["coverage"]
+
+
+_import_numba()
 _install()

@@ -38,9 +38,9 @@ from collections.abc import Mapping
 from typing import Any, NamedTuple
 
 import numpy as np
-from numba import njit
 
-from .. import _cache  # noqa: F401  (stale-cache guard: must precede every @njit of the package)
+from .. import _cache  # noqa: F401  (stale-cache guard: imports numba, before every @njit of the package)
+from numba import njit
 
 from ..errors import ConfigError
 from ..plant.fd import Grid, Riser, lumped_damping, lumped_mass, stiffness_matrix

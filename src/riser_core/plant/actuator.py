@@ -27,9 +27,9 @@ from typing import NamedTuple
 from collections.abc import Mapping
 
 import numpy as np
-from numba import njit
 
-from .. import _cache  # noqa: F401  (stale-cache guard: must precede every @njit of the package)
+from .. import _cache  # noqa: F401  (stale-cache guard: imports numba, before every @njit of the package)
+from numba import njit
 
 from ..errors import ConfigError
 from ..sampling import steps_in

@@ -38,9 +38,9 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
-from .. import _cache  # noqa: F401  (stale-cache guard: must precede every @njit of the package)
+from .. import _cache  # noqa: F401  (stale-cache guard: imports numba, before every @njit of the package)
+from numba import njit
 
 from ..errors import ConfigError
 from .fd import Grid, Riser, initial_shape, lumped_damping, lumped_mass, stiffness_matrix

@@ -13,9 +13,9 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
-from .. import _cache  # noqa: F401  (stale-cache guard: must precede every @njit of the package)
+from .. import _cache  # noqa: F401  (stale-cache guard: imports numba, before every @njit of the package)
+from numba import njit
 
 from ..tables.layouts import COEF, FIRST_OFS, METRICS
 

@@ -14,9 +14,9 @@ No fastmath: results must not depend on inlining.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
-from .. import _cache  # noqa: F401  (stale-cache guard: must precede every @njit of the package)
+from .. import _cache  # noqa: F401  (stale-cache guard: imports numba, before every @njit of the package)
+from numba import njit
 
 from ..control.estimator import estimator_update, log_estimate
 from ..control.laws import L_NONE, S_GAMMA, controller_update
