@@ -15,21 +15,21 @@ venv: $(STAMP)
 
 ROS_PKGS := riser_msgs_py riser_plant riser_controller
 
-# The lock is installed by uv (pinned in the lock itself; it downloads in parallel: ~10 s on a fresh machine where
-# pip takes ~30 s). Where uv cannot be installed or fails, pip installs the same lock.
+# The locks and the editable packages are installed by uv (pinned in the lock itself; it downloads in parallel:
+# ~10 s on a fresh machine where pip takes ~30 s). Where uv cannot be installed or fails, pip installs the same.
+# $(call install,VENV_BIN,ARGUMENTS): the one place that chooses between them.
 UV_PIN := $(shell grep '^uv==' requirements.lock)
-define lock_install
-	{ $(1)/python -m pip install --quiet "$(UV_PIN)" && $(1)/uv pip install --python $(1)/python --quiet -r $(2); } \
-		|| { echo "make: uv could not install $(2); pip installs it" >&2; $(1)/python -m pip install --quiet --no-compile -r $(2); }
+define install
+	{ { test -x $(1)/uv || $(1)/python -m pip install --quiet "$(UV_PIN)"; } && $(1)/uv pip install --python $(1)/python --quiet $(2); } \
+		|| { echo "make: uv could not install $(2); pip installs it" >&2; $(1)/python -m pip install --quiet --no-compile $(2); }
 endef
 
 $(STAMP): requirements.lock pyproject.toml $(foreach p,$(ROS_PKGS),$(p)/setup.py)
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "make: $(PYTHON) not found; set PYTHON=/path/to/python3.11" >&2; exit 1; }
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet "pip==26.3"
-	$(call lock_install,$(BIN),requirements.lock)
-	if test -x $(BIN)/uv; then inst="$(BIN)/uv pip install --python $(BIN)/python"; else inst="$(BIN)/python -m pip install"; fi; \
-		$$inst --quiet --no-deps --no-build-isolation -e . $(foreach p,$(ROS_PKGS),-e $(p))
+	$(call install,$(BIN),-r requirements.lock)
+	$(call install,$(BIN),--no-deps --no-build-isolation -e . $(foreach p,$(ROS_PKGS),-e $(p)))
 	touch $(STAMP)
 
 # the npm packages of the live-view test's Foxglove client (tests/js/package-lock.json), installed with npm ci
@@ -178,7 +178,7 @@ $(DOCS_STAMP): docs/requirements.lock
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "make: $(PYTHON) not found; set PYTHON=/path/to/python3.11" >&2; exit 1; }
 	test -x $(DOCS_VENV)/bin/python || $(PYTHON) -m venv $(DOCS_VENV)
 	$(DOCS_VENV)/bin/python -m pip install --quiet "pip==26.3"
-	$(call lock_install,$(DOCS_VENV)/bin,docs/requirements.lock)
+	$(call install,$(DOCS_VENV)/bin,-r docs/requirements.lock)
 	touch $(DOCS_STAMP)
 
 docs: $(STAMP) $(DOCS_STAMP)
