@@ -245,7 +245,7 @@ class RecorderNode(Node):
     def diag_values(self) -> dict:
         """Per-report values: messages written (in all and per topic) and the write rate."""
         self.window.advance()
-        total = sum(t.count for t in self.writer.topics.values())
+        total = self.writer.count
         return {"messages": total, "message_rate_hz": round(self.window.rate("messages", total), 3),
                 "recording": "ready" if self.ready_timer.is_canceled() else "waiting for publishers",
                 **{f"messages {t.name}": t.count for t in self.writer.topics.values()}}
@@ -276,16 +276,15 @@ def main(args=None, drain: float = 0.3, drain_max: float = 5.0) -> int:
             executor.spin_once(timeout_sec=0.1)
         stopped = time.monotonic()
         end = stopped + drain_max
-        before = sum(t.count for t in node.writer.topics.values())
+        before, quiet = node.writer.count, False
         node.last_rx = max(node.last_rx, time.monotonic())  # the quiet spell is counted from the stop on
-        while time.monotonic() < end and not node.drained(drain):
+        while time.monotonic() < end and not (quiet := node.drained(drain)):
             executor.spin_once(timeout_sec=0.02)
         # how far behind the recorder was when it was stopped: what it still took, and whether the drain ended
         # on a quiet spell or on its bound (then what was still in flight is not in the bag)
-        taken = sum(t.count for t in node.writer.topics.values()) - before
-        why = "quiet" if node.drained(drain) else f"its {drain_max:g} s bound"
-        node.get_logger().info(f"stopped: {taken} messages taken in {time.monotonic() - stopped:.2f} s of drain, "
-                               f"ended by {why}")
+        why = "quiet" if quiet else f"its {drain_max:g} s bound"
+        node.get_logger().info(f"stopped: {node.writer.count - before} messages taken in "
+                               f"{time.monotonic() - stopped:.2f} s of drain, ended by {why}")
         if not node.run_end.complete({n for n, sub in node.subs.items() if sub.get_publisher_count() > 0}) \
                 and node.run_end.final_ns is not None:
             missing = [t for t, st in node.run_end.last.items() if st < node.run_end.final_ns - 1_000]

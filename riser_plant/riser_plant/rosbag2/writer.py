@@ -65,6 +65,11 @@ class BagWriter:
                                  metadata.get("topic_type_hash", ""))
         return cid
 
+    @property
+    def count(self) -> int:
+        """Messages written so far, every topic (as Bag.count of the reader)."""
+        return sum(t.count for t in self.topics.values())
+
     def write(self, channel: int, log_ns: int, data: bytes) -> None:
         topic = self.topics[channel]
         topic.count += 1
