@@ -176,8 +176,8 @@ def test_realtime_closes_its_samples_on_time_at_rtf_1(tmp_path):
     and is not seen here: only a wall clock sees it (bench/hil.py measures the pacing rate). The test above
     shows the plant never waits for a thrust. A stall of the machine (seen: 158 late samples of 300 in the
     suite's timing phase on a VM whose neighbours took the cores) is one run of consecutive late samples, which
-    the plant reports as its longest run: the late samples outside it are what pacing decides; mispacing makes
-    them spread over the run, a burst of its own no longer than the stall it is."""
+    the plant reports as its longest run: the late samples outside it are what pacing decides, and mispacing
+    spreads them over the whole run."""
     env = ros_env(tmp_path)
     res = riser_hil(tmp_path, env, "--mode", "realtime", "--rtf", "1", "--controller", "he2011", "--control-period",
                     "0.01", "--duration", "3", "--no-figures", "--out", str(tmp_path / "rt"))

@@ -404,10 +404,10 @@ class Estimator:
         ring = np.zeros((3, int(timing[:, 1].max()) + 1))
         # C-contiguous matrices only: a view's layout ('A') is another numba type, a second compilation of the
         # fused loops for every run with the filter on (tests/core/test_compile_all.py)
-        C_ = np.ascontiguousarray
-        self.arrays = EstimatorArrays(np.ones(1, dtype=np.int64), C_(Phi), Gam, C, C_(gains), timing, C_(Out), init,
-                                      np.zeros(n), np.zeros(n), ring, np.zeros(1), np.zeros(2, dtype=np.int64),
-                                      np.zeros((0, n)))
+        contiguous = np.ascontiguousarray
+        self.arrays = EstimatorArrays(np.ones(1, dtype=np.int64), contiguous(Phi), Gam, C, contiguous(gains), timing,
+                                      contiguous(Out), init, np.zeros(n), np.zeros(n), ring, np.zeros(1),
+                                      np.zeros(2, dtype=np.int64), np.zeros((0, n)))
 
     @property
     def on(self) -> bool:
