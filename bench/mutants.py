@@ -34,7 +34,7 @@ FAST_TESTS = ("tests/core/test_laws.py", "tests/core/test_backlash.py", "tests/c
               "tests/core/test_guards.py", "tests/graph/test_checkpoint.py", "tests/graph/test_diagnostics.py",
               "tests/core/test_exact.py",
               "tests/core/test_sweep.py")  # test_sweep last: ~1 min of real Dask processes
-SLOW = "not boundscheck and not recompiles"  # the two subprocess-compiling registry tests
+SLOW = "not recompiles"  # the registry test that compiles a copy of the package in a subprocess
 SKIPPED = "SKIPPED"  # every test of the mutant skipped here (neither caught nor missed)
 
 
@@ -148,6 +148,9 @@ MUTANTS = (
     Mutant("rms_abs", "metrics", K, "rms_sum += p[N] * p[N] * dt", "rms_sum += abs(p[N]) * dt",
            "RMS accumulates abs(p) instead of p^2"),
     Mutant("band_twice", "metrics", K, "if tip > band:", "if tip > 2.0 * band:", "settle time uses twice the band"),
+    Mutant("max_abs_past_the_end", "metrics", K, "for i in range(p.shape[0]):\n        a = abs(p[i])",
+           "for i in range(p.shape[0] + 1):\n        a = abs(p[i])",
+           "max |p| reads one node past the end of the profile (compiled: whatever memory follows it)"),
     # ---- design conditions (riser-sim gains) ----
     Mutant("design_44_without_EI", "design", DS, "a44 - (q if as_printed else EI * q) / (2.0 * k.nu5),  # (44)",
            "a44 - q / (2.0 * k.nu5),  # (44)", "(44) evaluated as printed (without EI) by default"),

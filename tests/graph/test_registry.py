@@ -168,10 +168,12 @@ print(json.dumps(out))
 """
 
 
-def test_kernels_stay_in_bounds_and_give_the_same_numbers_under_numba_boundscheck(tmp_path):
-    """Numba does not check indices by default: a layout slot past the end of its vector would read or write
-    memory silently. Run every controller, the fused loop and the sample-by-sample kernels with bounds checks
-    compiled in (its own cache directory), and compare with the unchecked build."""
+def test_kernels_stay_in_bounds_and_give_the_same_numbers_interpreted(tmp_path):
+    """Numba does not check indices: a layout slot past the end of its vector would read or write memory
+    silently. Run every controller, the fused loop and the sample-by-sample kernels as the Python functions
+    they are compiled from (NUMBA_DISABLE_JIT=1), where numpy raises IndexError on any index outside an array,
+    as NUMBA_BOUNDSCHECK=1 would (negative indices wrap in both), and compare with the compiled build to the
+    last bit. Interpreted, the script takes ~4 s of CPU; a bounds-checked compile of the same kernels took ~45."""
     def run_script(**extra) -> dict:
         env = dict(os.environ, **extra)
         res = subprocess.run([sys.executable, "-c", BOUNDSCHECK_SCRIPT], env=env, capture_output=True, text=True,
@@ -179,5 +181,5 @@ def test_kernels_stay_in_bounds_and_give_the_same_numbers_under_numba_boundschec
         assert res.returncode == 0, res.stderr[-3000:]
         return json.loads(res.stdout)
 
-    checked = run_script(NUMBA_BOUNDSCHECK="1", NUMBA_CACHE_DIR=str(tmp_path / "numba"))
-    assert checked == run_script()
+    interpreted = run_script(NUMBA_DISABLE_JIT="1", NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+    assert interpreted == run_script()
