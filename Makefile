@@ -83,7 +83,8 @@ demo: $(KERNELS)
 LINT_PATHS := src riser_plant riser_controller riser_msgs_py tests bench docs
 MYPY_MODULES := src/riser_core riser_plant/riser_plant/assemble.py riser_plant/riser_plant/drivers/modbus/register_map.py \
 	riser_plant/riser_plant/drivers/modbus/link.py riser_plant/riser_plant/drivers/modbus/emulator.py \
-	riser_plant/riser_plant/drivers/modbus/bringup.py riser_msgs_py/riser_msgs_py/command_auth.py
+	riser_plant/riser_plant/drivers/modbus/bringup.py riser_msgs_py/riser_msgs_py/command_auth.py \
+	riser_plant/riser_plant/bringup/forked.py riser_plant/riser_plant/bringup/warden.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check $(LINT_PATHS)

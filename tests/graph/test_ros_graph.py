@@ -19,7 +19,7 @@ import pytest
 
 from helpers import params_with
 from hil_checks import COMMON_ARGS, EQUALITY_CASES, assert_reproduces_headless, checkpoint_stamp
-from rosutil import REPO, node_cmd, pid_alive, ros_env, start, stop, wait_for
+from rosutil import REPO, node_cmd, pid_alive, ros_env, start, stop, wait_for, wardens_of
 from riser_core.plant.actuator import Actuator
 from riser_core.runs.outputs import read_trace
 from riser_core.params import merge, to_ros_yaml
@@ -50,11 +50,11 @@ def ros_ctx(tmp_path, monkeypatch):
 
 @pytest.mark.parametrize("case", list(EQUALITY_CASES))
 def test_lockstep_run_reproduces_the_headless_run_to_the_last_bit(tmp_path, case):
-    """Both ways riser-hil starts its nodes give the headless numbers: exec'd as `python -m <module>` (the
-    default; the paper's case) and forked from the warmed launcher (RISER_HIL_FORK=1; the HIL case)."""
+    """Both ways riser-hil starts its nodes give the headless numbers: forked from the warmed launcher (the
+    default; the HIL case) and exec'd as `python -m <module>` (RISER_HIL_FORK=0; the sampled-data case)."""
     env = ros_env(tmp_path)
-    if case == "thruster.yaml-10ms":
-        env["RISER_HIL_FORK"] = "1"
+    if case == "adaptive_inverse_sd-1ms":
+        env["RISER_HIL_FORK"] = "0"
     res = riser_hil(tmp_path, env, *COMMON_ARGS, *EQUALITY_CASES[case][0], "--out", str(tmp_path / "hil"))
     assert res.returncode == 0, res.stderr + res.stdout
     assert_reproduces_headless(tmp_path / "hil", case)
@@ -311,8 +311,7 @@ def _simulated(progress: Path) -> float:
 
 
 def test_stopping_the_launcher_leaves_no_process_behind(tmp_path):
-    env = ros_env(tmp_path)
-    env["RISER_HIL_FORK"] = "1"  # the nodes forked: their parent and names checked below
+    env = ros_env(tmp_path)  # the nodes forked (the default): their parent and names checked below
     out = tmp_path / "run"
     progress = tmp_path / "riser-hil.stderr"
     with open(progress, "w") as fh:
@@ -341,6 +340,7 @@ def test_stopping_the_launcher_leaves_no_process_behind(tmp_path):
     assert proc.returncode == 130, stderr
     assert "interrupted" in stderr
     assert not [n for n, p in pids.items() if pid_alive(p)]
+    assert wait_for(lambda: not wardens_of(tmp_path), 10), "the run's warden outlived its launcher's stop"
     # what was received before the interrupt is written: every output period from 0 on (stamps), no gap
     t = read_trace(out / "trace.csv")["t"]
     assert len(t) >= 3 and np.array_equal(t, np.arange(len(t)) * 50_000_000 / 1e9), t
@@ -348,7 +348,8 @@ def test_stopping_the_launcher_leaves_no_process_behind(tmp_path):
 
 def test_a_killed_launcher_takes_its_nodes_with_it(tmp_path):
     """riser-hil SIGKILLed (no chance to stop anything): every node it started gets SIGTERM from the kernel
-    (PR_SET_PDEATHSIG) and ends, instead of publishing on the domain with no launcher."""
+    (PR_SET_PDEATHSIG) and ends, instead of publishing on the domain with no launcher; one that did not would be
+    SIGKILLed by the run's warden 10 s later. The warden ends with the nodes."""
     env = ros_env(tmp_path)
     out = tmp_path / "run"
     proc = start(HIL + ["--controller", "he2011", "--control-period", "0.01", "--mode", "realtime", "--duration",
@@ -367,6 +368,7 @@ def test_a_killed_launcher_takes_its_nodes_with_it(tmp_path):
     for pid in survivors.values():  # this test's own nodes (riser-hil started them for it): never left running
         os.kill(pid, signal.SIGKILL)
     assert not survivors, f"nodes still running 30 s after their launcher was killed: {survivors}"
+    assert wait_for(lambda: not wardens_of(tmp_path), 10), "the run's warden outlived the nodes it guards"
 
 
 @pytest.fixture(scope="module")

@@ -151,3 +151,20 @@ def pid_alive(pid: int) -> bool:
             return fh.read().split()[2] != "Z"
     except FileNotFoundError:
         return False
+
+
+def wardens_of(tmp: Path) -> list[int]:
+    """PIDs of the riser-warden processes (riser_plant/bringup/warden.py) of launchers this test started: those
+    whose environment names the test's temporary folder (its ROS_LOG_DIR)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            if (entry / "comm").read_text().strip() != "riser-warden":
+                continue
+            if str(tmp).encode() in (entry / "environ").read_bytes() and pid_alive(int(entry.name)):
+                found.append(int(entry.name))
+        except (FileNotFoundError, ProcessLookupError, PermissionError):
+            continue
+    return found

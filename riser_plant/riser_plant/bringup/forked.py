@@ -8,12 +8,16 @@ cores. A child forked from a launcher that has done this work once (`warm`) star
 that: the same module's `main` with the same command line, in a process of its own (its own PID, log file,
 signals, exit status, and the node name as its process name: `ps -o comm`, top).
 
-Forking is only safe before the launcher has a ROS context or threads of its own: `fork_node` returns None
-then, and the caller starts the node with exec. A forked child waits on a pipe until `release()`:
-the launcher brings up its own DDS participant first (discovery is quicker when a newcomer finds the others
-already there). Forking is opt-in, RISER_HIL_FORK=1 in the environment: once in seven suite runs a forked
-controller outlived its SIGKILLed launcher for more than 30 s (its parent-death SIGTERM delivered, the process
-still running), which an exec'd node never did; until that is understood, riser-hil execs its nodes.
+Forking is only safe before the launcher has a ROS context or Python threads of its own: `fork_node` returns
+None then, and the caller starts the node with exec. The launcher does have native threads by then: LTTng-UST's
+two listener threads (the tracing library the ROS wheels bundle, loaded with rclpy) and the BLAS thread pools.
+OpenBLAS stops its pool before a fork and starts it again in the child (pthread_atfork); LTTng-UST asks a program that forks
+without exec to call its fork hooks around the fork (what its liblttng-ust-fork.so does when preloaded), and
+`fork` does. A forked child waits on a pipe until `release()`: the launcher brings up its own DDS participant
+first (discovery is quicker when a newcomer finds the others already there). A forked node that does not end
+after its launcher died is killed by the run's warden (bringup/warden.py) after a grace period.
+RISER_HIL_FORK=0 in the environment turns forking off: every node exec'd (for a debugger or a profiler that
+wants a node's own command line).
 """
 from __future__ import annotations
 
@@ -35,8 +39,51 @@ _held: set[int] = set()  # write ends of the pipes of children not yet released 
 
 
 def enabled() -> bool:
-    """Forking is on with RISER_HIL_FORK=1 (off by default)."""
-    return os.environ.get("RISER_HIL_FORK", "0") == "1"
+    """Forking is on unless RISER_HIL_FORK=0."""
+    return os.environ.get("RISER_HIL_FORK", "1") != "0"
+
+
+_ust: list[ctypes.CDLL | None] = []  # LTTng-UST once looked for: [the library] or [None] where not loaded
+SIGSET_BYTES = 128  # sizeof(sigset_t) in glibc (1024 bits), the hooks' saved signal mask
+
+
+def _lttng_ust() -> ctypes.CDLL | None:
+    """The LTTng-UST library this process has loaded (with rclpy: ros2_tracing's tracepoints), or None."""
+    if not _ust:
+        _ust.append(None)
+        with open("/proc/self/maps") as maps:
+            paths = {parts[5].strip() for parts in (line.split(maxsplit=5) for line in maps) if len(parts) == 6}
+        for path in sorted(paths):
+            name = os.path.basename(path)
+            if name.startswith("liblttng-ust-") and not name.startswith("liblttng-ust-tracepoint") and ".so" in name:
+                try:
+                    lib = ctypes.CDLL(path, mode=os.RTLD_NOLOAD)
+                except OSError:
+                    continue
+                if all(hasattr(lib, f) for f in ("ust_before_fork", "ust_after_fork_parent", "ust_after_fork_child")):
+                    _ust[0] = lib
+                    break
+    return _ust[0]
+
+
+def fork() -> int:
+    """os.fork with LTTng-UST's fork hooks around it where the library is loaded: its locks held across the fork,
+    its state and listener threads made anew in the child (liblttng-ust-fork.so's fork, called explicitly)."""
+    ust = _lttng_ust()
+    if ust is None:
+        return os.fork()
+    mask = ctypes.create_string_buffer(SIGSET_BYTES)
+    ust.ust_before_fork(mask)
+    try:
+        pid = os.fork()
+    except BaseException:
+        ust.ust_after_fork_parent(mask)
+        raise
+    if pid == 0:
+        ust.ust_after_fork_child(mask)
+    else:
+        ust.ust_after_fork_parent(mask)
+    return pid
 
 
 def warm(modules: Sequence[str], params: Mapping | None) -> None:
@@ -126,7 +173,7 @@ def fork_node(name: str, module: str, argv: Sequence[str], env: Mapping[str, str
     go_r, go_w = os.pipe()
     gc.collect()
     gc.freeze()  # what was imported stays shared with the children (no copy on a collector's write)
-    pid = os.fork()
+    pid = fork()
     if pid:
         gc.unfreeze()
         os.close(go_r)
@@ -150,7 +197,7 @@ def _child(name: str, module: str, argv: list[str], env: dict[str, str], log: Pa
         os.dup2(null, 0)
         os.close(null)
         for stream in (sys.stdout, sys.stderr):  # a line in the log as soon as it is printed, even before a SIGKILL
-            stream.reconfigure(line_buffering=True)  # type: ignore[attr-defined]
+            stream.reconfigure(line_buffering=True)  # type: ignore[union-attr]
         _libc.prctl(PR_SET_NAME, ctypes.c_char_p(name.encode()[:15]), 0, 0, 0)
         if preexec is not None:
             preexec()

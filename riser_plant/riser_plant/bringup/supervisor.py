@@ -18,7 +18,7 @@ from riser_plant.drivers.modbus import bringup as hil_modbus
 from riser_plant.bringup.monitor import Monitor
 from riser_plant.bringup.child_process import dies_with_parent
 from riser_plant.bringup.rt_tuning import fifo_preexec
-from riser_plant.bringup import forked
+from riser_plant.bringup import forked, warden
 from riser_plant.bringup.twin import TWIN_MODULE, twin_command
 from riser_plant.graph import NODES
 
@@ -40,6 +40,7 @@ class Children:
     def __init__(self, log_dir: Path) -> None:
         self.log_dir = log_dir
         self.procs: dict[str, subprocess.Popen | forked.ForkedChild] = {}
+        self.warden: int | None = None  # the PID of the run's warden (bringup/warden.py), if it has one
 
     def warm(self, params: dict | None, modules: list[str]) -> None:
         """Import `modules` (those about to be forked) and load the run's kernels here, once for all of them."""
@@ -57,6 +58,13 @@ class Children:
         self.procs[name] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env,
                                             stdin=subprocess.DEVNULL, preexec_fn=dies_with_parent(preexec_fn))
         log.close()
+
+    def guard(self) -> None:
+        """Start the run's warden over every child (bringup/warden.py) where the children were forked: that is
+        before this launcher has a ROS context, when a fork is safe; exec'd nodes rely on their parent-death
+        signal alone, as they always have."""
+        if any(isinstance(p, forked.ForkedChild) for p in self.procs.values()):
+            self.warden = warden.guard(p.pid for p in self.procs.values())
 
     def release(self) -> None:
         """Let the forked children start their nodes (exec'd ones started at once)."""
@@ -108,6 +116,7 @@ def start_nodes(args: argparse.Namespace, out: Path, param_file: Path, env: dict
     if getattr(args, "composed", False):  # the same three nodes in one process (riser_plant/bringup/twin.py)
         children.warm(params, [TWIN_MODULE])
         children.start("twin", twin_command(param_file), env, fifo_preexec(args.rt_priority))
+        children.guard()
         (out / "logs" / "pids.json").write_text(json.dumps(children.pids) + "\n")
         return children
     nodes = NODES
@@ -120,6 +129,7 @@ def start_nodes(args: argparse.Namespace, out: Path, param_file: Path, env: dict
             print(f"riser-hil: waiting for the external {name}: {' '.join(cmd)}", file=sys.stderr, flush=True)
             continue
         children.start(name, cmd, env, fifo_preexec(args.rt_priority))
+    children.guard()
     (out / "logs" / "pids.json").write_text(json.dumps(children.pids) + "\n")
     return children
 
