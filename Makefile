@@ -19,15 +19,17 @@ ROS_PKGS := riser_msgs_py riser_plant riser_controller
 # ~10 s on a fresh machine where pip takes ~30 s). Where uv cannot be installed or fails, pip installs the same.
 # $(call install,VENV_BIN,ARGUMENTS): the one place that chooses between them.
 UV_PIN := $(shell grep '^uv==' requirements.lock)
+# pip itself is upgraded (to the pinned PIP_PIN) only where it installs the lock: the venv's own pip installs uv.
+PIP_PIN := pip==26.3
 define install
-	{ { test -x $(1)/uv || $(1)/python -m pip install --quiet "$(UV_PIN)"; } && $(1)/uv pip install --python $(1)/python --quiet $(2); } \
-		|| { echo "make: uv could not install $(2); pip installs it" >&2; $(1)/python -m pip install --quiet --no-compile $(2); }
+	{ { test -x $(1)/uv || $(1)/python -m pip install --quiet --disable-pip-version-check "$(UV_PIN)"; } && $(1)/uv pip install --python $(1)/python --quiet $(2); } \
+		|| { echo "make: uv could not install $(2); pip installs it" >&2; $(1)/python -m pip install --quiet "$(PIP_PIN)" \
+		&& $(1)/python -m pip install --quiet --no-compile $(2); }
 endef
 
 $(STAMP): requirements.lock pyproject.toml $(foreach p,$(ROS_PKGS),$(p)/setup.py)
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "make: $(PYTHON) not found; set PYTHON=/path/to/python3.11" >&2; exit 1; }
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet "pip==26.3"
 	$(call install,$(BIN),-r requirements.lock)
 	$(call install,$(BIN),--no-deps --no-build-isolation -e . $(foreach p,$(ROS_PKGS),-e $(p)))
 	touch $(STAMP)
@@ -178,7 +180,6 @@ DOCS_STAMP := $(DOCS_VENV)/.installed
 $(DOCS_STAMP): docs/requirements.lock
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "make: $(PYTHON) not found; set PYTHON=/path/to/python3.11" >&2; exit 1; }
 	test -x $(DOCS_VENV)/bin/python || $(PYTHON) -m venv $(DOCS_VENV)
-	$(DOCS_VENV)/bin/python -m pip install --quiet "pip==26.3"
 	$(call install,$(DOCS_VENV)/bin,-r docs/requirements.lock)
 	touch $(DOCS_STAMP)
 

@@ -28,7 +28,6 @@ def run_label(params: dict, args: argparse.Namespace) -> str:
 def write_results(mon: Monitor, params: dict, args: argparse.Namespace, out: Path, wall: float,
                   scheduling: dict, startup: dict) -> Result:
     """trace.csv, summary.json (with the HIL timing, scheduling and start-up), field.npz and the figures."""
-    from riser_core.runs.figures import run_figures
     from riser_core.tables.layouts import TIMING
     from riser_core.runs.outputs import write_outputs
 
@@ -50,6 +49,8 @@ def write_results(mon: Monitor, params: dict, args: argparse.Namespace, out: Pat
                                                **startup},
                                        "diagnostics": diagnostics_summary(mon, args)})
     if not args.no_figures and len(result.trace) > 1:
+        from riser_core.runs.figures import run_figures  # matplotlib (0.3 s): only for a run that draws
+
         run_figures(result, out, label)
     return result
 
