@@ -63,6 +63,7 @@ RT_PACING = "tests/graph/test_ros_graph.py::test_realtime_closes_its_samples_on_
 F = "src/riser_core/faults.py"
 CK, DG = "src/riser_core/control/checkpoint.py", "riser_msgs_py/riser_msgs_py/diagnostics.py"
 SUPERVISOR = "riser_plant/riser_plant/bringup/supervisor.py"
+REC = "riser_plant/riser_plant/bagtools/recorder_node.py"
 MULTIHOST = ("tests/graph/test_multihost.py",)  # needs root (network namespaces); run under `ip netns exec`
 EX = "src/riser_core/plant/exact.py"
 SW = "src/riser_core/sweep/run.py"
@@ -233,6 +234,10 @@ MUTANTS = (
            "Diagnostics.raise_level never raises the level: every event is reported as OK"),
     Mutant("late_rule_never_warns", "diag", DG, "    if frac > LATE_WARN:", "    if frac > 1.0:",
            "late samples above 1 % in a report period are not a WARN"),
+    Mutant("recorder_ignores_expected_reports", "diag", REC, "        if self.reports_missing:\n            return False\n",
+           "", "the recorder's drain ends without the /diagnostics reports riser-hil named in expect_reports",
+           tests=("tests/graph/test_record_topics.py::"
+                  "test_a_recorder_told_whose_reports_to_expect_drains_until_the_bag_has_them",)),
     # ---- realtime pacing of the plant ----
     Mutant("plant_paced_ahead", "pacing", PLANT_NODE,
            "due = int((time.monotonic() - self.start_wall) * self.rtf / self.period)",

@@ -1,6 +1,7 @@
 """riser-bag record records what a user asks for: any topic of the graph (its type discovered, /rosout too),
 --all (also topics that appear later), with the QoS its publishers offer; the bag decodes with Foxglove's
-Python decoder (mcap-ros2-support) as well as with rosbags. ROS domains 207-208."""
+Python decoder (mcap-ros2-support) as well as with rosbags; a recorder told whose health reports to expect
+drains until the bag has them. ROS domains 207-209."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -75,3 +76,40 @@ def test_record_all_and_decode_with_mcap_ros2_support(tmp_path):
     assert rpm and set(rpm) <= set(sent) and rpm == sorted(rpm)  # best effort: in order, gaps allowed
     assert [m.data for m in decoded["/acme/mode"]] == ["dp"]
     assert {m.msg for m in decoded["/rosout"]} == {m.msg for _, m in bag.decoded("/rosout")}
+
+
+def test_a_recorder_told_whose_reports_to_expect_drains_until_the_bag_has_them(tmp_path):
+    """A node's /diagnostics report can come a second after the recorder matched it (1 Hz, wall time): riser-hil
+    names its nodes in `expect_reports`, and the recorder, once stopped, drains until the bag holds a report of
+    each. Here the report comes well after the drain's quiet spell (0.3 s) and within its bound (5 s)."""
+    import signal
+    import subprocess
+
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+    from riser_msgs_py import diagnostics as dg
+    from riser_plant.bringup.recording import recorder_command
+
+    env = ros_env(209, tmp_path)
+    bag_path = tmp_path / "bag"
+    with ros_node(209, tmp_path, name="late_node") as (node, spin):
+        pub = node.create_publisher(DiagnosticArray, dg.DIAGNOSTICS, dg.QOS_DIAGNOSTICS)
+        cmd = recorder_command(bag_path, topics=[dg.DIAGNOSTICS], expect_reports=["late_node"])
+        rec = start(cmd, env, tmp_path / "record.log")
+        try:
+            wait_for_text(tmp_path / "record.log", "recorder: ready", rec, timeout=60)
+            assert spin(30, lambda: pub.get_subscription_count() > 0), "the recorder never subscribed to /diagnostics"
+            rec.send_signal(signal.SIGINT)
+            try:  # the recorder must still be draining, waiting for the report it was told to expect
+                rec.wait(timeout=1.0)
+                raise AssertionError("the recorder ended its drain without the report of late_node: "
+                                     + (tmp_path / "record.log").read_text())
+            except subprocess.TimeoutExpired:
+                pass
+            pub.publish(DiagnosticArray(status=[DiagnosticStatus(name="late_node", message="late")]))
+            assert spin(30, lambda: rec.poll() is not None), "the recorder did not end once the report was in"
+        finally:
+            assert stop(rec) == 0, (tmp_path / "record.log").read_text()
+    bag = rosbag2.open_bag(bag_path)
+    assert "late_node" in {s.name for _, m in bag.decoded(dg.DIAGNOSTICS) for s in m.status}
+    assert "ended by quiet" in (tmp_path / "record.log").read_text()

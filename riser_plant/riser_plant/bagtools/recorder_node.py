@@ -3,6 +3,7 @@
 
     recorder --ros-args -p bag:=DIR [-p topics:="['/riser/command', '/rosout', ...]"] [-p all:=true]
              [-p exclude:=[...]] [-p params_file:=RUN/params.yaml] [-p duration:=S] [-p flush_period:=0.5]
+             [-p expect_reports:="['plant', 'controller', ...]"]
 
 What is recorded: `topics` (any topic of the graph, its type discovered from the graph), or with `all` every
 topic the graph has and any that appears later, or by default every contract topic, /clock, /diagnostics and /parameter_events;
@@ -13,9 +14,11 @@ history. Each message is written with its receive wall time as log time. A timer
 chunk) every `flush_period` s, so a killed recorder loses at most that much. On SIGINT it keeps taking
 what is still in flight, then closes the bag: until nothing arrived for `drain` s, and after a run that
 ended (the plant's final metrics are in, RunEnd) not before every per-sample topic has its last sample;
-bounded by `drain_max` s. The log says what the drain took and whether it ended quiet or on its bound (a graph
-still publishing, as after an interrupted realtime run, never falls quiet: what the recorder had not taken by
-then is not in the bag).
+and, with `expect_reports`, not before the bag holds a /diagnostics status of each node named there that is in
+the graph (a node's report may come up to a second after its endpoint was matched: riser-hil names its nodes,
+so that the bag of every run has their health); bounded by `drain_max` s. The log says what the drain took
+and whether it ended quiet or on its bound (a graph still publishing, as after an interrupted realtime run,
+never falls quiet: what the recorder had not taken by then is not in the bag).
 
 Start gate. The plant starts once `hil.expected_monitors` nodes subscribe to /riser/plant/state. The recorder
 subscribes to that topic last, only after every other requested topic has a publisher and a subscription (or
@@ -147,6 +150,8 @@ class RecorderNode(Node):
         flush_period = float(self.declare_parameter("flush_period", 0.5).value)
         self.ready_timeout = float(self.declare_parameter("ready_timeout", 10.0).value)
         self.record_all = bool(self.declare_parameter("all", False).value)
+        self.expect_reports = {n for n in self.declare_parameter("expect_reports", [""]).value if n}
+        self.reported: set[str] = set()  # the status names of the /diagnostics messages written
         topics, exclude = [t for t in topics if t], [t for t in exclude if t]
         try:
             if not bag:
@@ -213,6 +218,8 @@ class RecorderNode(Node):
         self.channels[name] = cid
         write, clock = self.writer.write, time.time_ns
         track = self.run_end.seen if name in self.run_end.last or name == c.PLANT_METRICS else None
+        if name == c.DIAGNOSTICS and self.expect_reports and track is None:
+            track = self.note_report
         periodic = name in WALL_PERIODIC
 
         def on_message(data: bytes) -> None:
@@ -250,10 +257,28 @@ class RecorderNode(Node):
                 "recording": "ready" if self.ready_timer.is_canceled() else "waiting for publishers",
                 **{f"messages {t.name}": t.count for t in self.writer.topics.values()}}
 
+    def note_report(self, name: str, data: bytes) -> None:
+        """The status names of a /diagnostics message written to the bag (only while some expected ones are
+        missing: one small message a second per node is deserialised)."""
+        if self.expect_reports - self.reported:
+            from diagnostic_msgs.msg import DiagnosticArray
+            from rclpy.serialization import deserialize_message
+
+            self.reported.update(s.name for s in deserialize_message(data, DiagnosticArray).status)
+
+    @property
+    def reports_missing(self) -> list[str]:
+        """The nodes of `expect_reports` that are in the graph and have no /diagnostics status in the bag yet (a
+        node that is gone, or was never started, is not waited for)."""
+        missing = self.expect_reports - self.reported
+        return sorted(missing & set(self.get_node_names())) if missing else []
+
     def drained(self, quiet: float) -> bool:
         """Nothing more to wait for: nothing but the wall-clock reports arrived for `quiet` s (since the stop at
-        the earliest), and, after a run that ended, the last sample of every per-sample topic is in (else the
-        quiet spell must be LATE_TAIL_QUIET s)."""
+        the earliest), the bag has a report of every node of `expect_reports`, and, after a run that ended, the
+        last sample of every per-sample topic is in (else the quiet spell must be LATE_TAIL_QUIET s)."""
+        if self.reports_missing:
+            return False
         publishing = {n for n, sub in self.subs.items() if sub.get_publisher_count() > 0}
         # a run that ended but whose last samples are still on their way (a loaded machine) is given longer; once
         # they are in, the quiet spell takes what was published with them (the final profile, faults report)
@@ -289,6 +314,8 @@ def main(args=None, drain: float = 0.3, drain_max: float = 5.0) -> int:
                 and node.run_end.final_ns is not None:
             missing = [t for t, st in node.run_end.last.items() if st < node.run_end.final_ns - 1_000]
             node.get_logger().warn(f"bag closed before the last sample of {', '.join(missing)} came in")
+        if node.reports_missing:
+            node.get_logger().warn(f"bag closed without a /diagnostics report of {', '.join(node.reports_missing)}")
         executor.shutdown()
         node.writer.close()
         counts = ", ".join(f"{t.name} {t.count}" for t in node.writer.topics.values())

@@ -50,7 +50,7 @@ class Recorder:
 
 
 def recorder_command(bag: Path, topics: Sequence[str] = (), exclude: Sequence[str] = (),
-                     params_file: Optional[Path] = None) -> list[str]:
+                     params_file: Optional[Path] = None, expect_reports: Sequence[str] = ()) -> list[str]:
     """The command line of a recorder process."""
     cmd = [sys.executable, "-m", "riser_plant.bagtools.recorder_node", "--ros-args", "-p", f"bag:={bag}"]
     if topics:
@@ -59,13 +59,16 @@ def recorder_command(bag: Path, topics: Sequence[str] = (), exclude: Sequence[st
         cmd += ["-p", f"exclude:=[{', '.join(repr(t) for t in exclude)}]"]
     if params_file is not None:
         cmd += ["-p", f"params_file:={params_file}"]
+    if expect_reports:
+        cmd += ["-p", f"expect_reports:=[{', '.join(repr(n) for n in expect_reports)}]"]
     return cmd
 
 
 def start_recorder(bag_path: Path, log_dir: Path, env: dict, topics: Sequence[str] = (),
                    exclude: Sequence[str] = (), params_file: Optional[Path] = None,
-                   ready_timeout: float = 30.0) -> Recorder:
-    """Start a recorder writing `bag_path` (its log in log_dir/recorder.log) and wait until it is ready.
+                   ready_timeout: float = 30.0, expect_reports: Sequence[str] = ()) -> Recorder:
+    """Start a recorder writing `bag_path` (its log in log_dir/recorder.log) and wait until it is ready;
+    `expect_reports`: the nodes whose /diagnostics report the bag must hold before the recorder's drain ends.
 
     params_file defaults to riser-hil's layout: the params.yaml next to log_dir, if there is one; it is
     stored in the bag as riser_params.yaml. Raises BagError if the bag exists or the recorder fails to start."""
@@ -76,7 +79,7 @@ def start_recorder(bag_path: Path, log_dir: Path, env: dict, topics: Sequence[st
         params_file = Path(log_dir).parent / "params.yaml"
     log = Path(log_dir) / "recorder.log"
     with open(log, "w") as fh:
-        proc = subprocess.Popen(recorder_command(bag_path, topics, exclude, params_file), stdout=fh,
+        proc = subprocess.Popen(recorder_command(bag_path, topics, exclude, params_file, expect_reports), stdout=fh,
                                 stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env,
                                 preexec_fn=dies_with_parent())
     recorder = Recorder(proc, log, bag_path)
