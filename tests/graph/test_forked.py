@@ -98,7 +98,7 @@ def test_forked_children_run_the_modules_main_with_their_own_log_status_and_name
     assert "stand-in" not in res.stdout  # nothing of a child's output reaches the launcher's
 
 
-def test_fork_is_refused_once_the_launcher_has_a_second_thread_and_is_off_with_0(tmp_path):
+def test_fork_is_refused_once_the_launcher_has_a_second_thread_and_is_off_by_default(tmp_path):
     code = textwrap.dedent('''
         import os, threading, time
         from riser_plant.bringup import forked
@@ -114,7 +114,7 @@ def test_fork_is_refused_once_the_launcher_has_a_second_thread_and_is_off_with_0
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
                          env={"PYTHONPATH": ":".join(p for p in sys.path if p), "PATH": "/usr/bin:/bin",
                               "RISER_HIL_FORK": "1"})
-    assert res.stdout.split() == ["True", "False", "True"], res.stdout + res.stderr
+    assert res.stdout.split() == ["True", "False", "False"], res.stdout + res.stderr
 
 
 KILLED_LAUNCHER = '''
@@ -157,7 +157,8 @@ def _run_launcher(tmp_path, grace: float, how: str) -> tuple[subprocess.Complete
     (tmp_path / "launcher.py").write_text(KILLED_LAUNCHER)
     out = tmp_path / "out"
     out.mkdir()
-    env = {"PYTHONPATH": f"{tmp_path}:" + ":".join(p for p in sys.path if p), "PATH": "/usr/bin:/bin"}
+    env = {"PYTHONPATH": f"{tmp_path}:" + ":".join(p for p in sys.path if p), "PATH": "/usr/bin:/bin",
+           "RISER_HIL_FORK": "1"}
     res = subprocess.run([sys.executable, str(tmp_path / "launcher.py"), str(out), str(grace), how],
                          capture_output=True, text=True, timeout=120, env=env, cwd=tmp_path)
     return res, json.loads(res.stdout.strip().splitlines()[-1])

@@ -50,11 +50,11 @@ def ros_ctx(tmp_path, monkeypatch):
 
 @pytest.mark.parametrize("case", list(EQUALITY_CASES))
 def test_lockstep_run_reproduces_the_headless_run_to_the_last_bit(tmp_path, case):
-    """Both ways riser-hil starts its nodes give the headless numbers: forked from the warmed launcher (the
-    default; the HIL case) and exec'd as `python -m <module>` (RISER_HIL_FORK=0; the sampled-data case)."""
+    """Both ways riser-hil starts its nodes give the headless numbers: exec'd as `python -m <module>` (the
+    default; the paper's case) and forked from the warmed launcher (RISER_HIL_FORK=1; the HIL case)."""
     env = ros_env(tmp_path)
-    if case == "adaptive_inverse_sd-1ms":
-        env["RISER_HIL_FORK"] = "0"
+    if case == "thruster.yaml-10ms":
+        env["RISER_HIL_FORK"] = "1"
     res = riser_hil(tmp_path, env, *COMMON_ARGS, *EQUALITY_CASES[case][0], "--out", str(tmp_path / "hil"))
     assert res.returncode == 0, res.stderr + res.stdout
     assert_reproduces_headless(tmp_path / "hil", case)
@@ -311,7 +311,8 @@ def _simulated(progress: Path) -> float:
 
 
 def test_stopping_the_launcher_leaves_no_process_behind(tmp_path):
-    env = ros_env(tmp_path)  # the nodes forked (the default): their parent and names checked below
+    env = ros_env(tmp_path)
+    env["RISER_HIL_FORK"] = "1"  # the nodes forked: their parent and names checked below
     out = tmp_path / "run"
     progress = tmp_path / "riser-hil.stderr"
     with open(progress, "w") as fh:
@@ -349,8 +350,10 @@ def test_stopping_the_launcher_leaves_no_process_behind(tmp_path):
 def test_a_killed_launcher_takes_its_nodes_with_it(tmp_path):
     """riser-hil SIGKILLed (no chance to stop anything): every node it started gets SIGTERM from the kernel
     (PR_SET_PDEATHSIG) and ends, instead of publishing on the domain with no launcher; one that did not would be
-    SIGKILLed by the run's warden 10 s later. The warden ends with the nodes."""
+    SIGKILLed by the run's warden 10 s later. The warden ends with the nodes. The nodes forked (RISER_HIL_FORK=1),
+    the case with a warden."""
     env = ros_env(tmp_path)
+    env["RISER_HIL_FORK"] = "1"
     out = tmp_path / "run"
     proc = start(HIL + ["--controller", "he2011", "--control-period", "0.01", "--mode", "realtime", "--duration",
                         "600", "--no-figures", "--out", str(out)], env, tmp_path / "riser-hil.log")

@@ -16,8 +16,10 @@ without exec to call its fork hooks around the fork (what its liblttng-ust-fork.
 `fork` does. A forked child waits on a pipe until `release()`: the launcher brings up its own DDS participant
 first (discovery is quicker when a newcomer finds the others already there). A forked node that does not end
 after its launcher died is killed by the run's warden (bringup/warden.py) after a grace period.
-RISER_HIL_FORK=0 in the environment turns forking off: every node exec'd (for a debugger or a profiler that
-wants a node's own command line).
+Forking is opt-in, RISER_HIL_FORK=1 in the environment: in one of two suite runs with one core busy a forked
+plant ended its run with a segmentation fault (cause not found; the exec'd nodes have never shown one), and
+once in seven suite runs a forked controller outlived its SIGKILLed launcher (before the warden and the LTTng
+hooks); by default riser-hil execs its nodes.
 """
 from __future__ import annotations
 
@@ -39,8 +41,8 @@ _held: set[int] = set()  # write ends of the pipes of children not yet released 
 
 
 def enabled() -> bool:
-    """Forking is on unless RISER_HIL_FORK=0."""
-    return os.environ.get("RISER_HIL_FORK", "1") != "0"
+    """Forking is on with RISER_HIL_FORK=1 (off by default)."""
+    return os.environ.get("RISER_HIL_FORK", "0") == "1"
 
 
 _ust: list[ctypes.CDLL | None] = []  # LTTng-UST once looked for: [the library] or [None] where not loaded
