@@ -72,15 +72,22 @@ print(json.dumps({"codes": codes, "launcher": os.getpid(), "pids": {m: k.pid for
 '''
 
 
-def test_forked_children_run_the_modules_main_with_their_own_log_status_and_name(tmp_path):
+def launch(tmp_path: Path, launcher: str, *args: str) -> subprocess.CompletedProcess:
+    """Run `launcher` (a script) in a fresh interpreter beside the stand-in node module, forking on; its first
+    argument is the output folder tmp_path/out."""
     (tmp_path / "standin_node.py").write_text(NODE)
-    (tmp_path / "launcher.py").write_text(LAUNCHER)
+    (tmp_path / "launcher.py").write_text(launcher)
     out = tmp_path / "out"
     out.mkdir()
     env = {"PYTHONPATH": f"{tmp_path}:" + ":".join(p for p in sys.path if p), "PATH": "/usr/bin:/bin",
            "RISER_HIL_FORK": "1"}
-    res = subprocess.run([sys.executable, str(tmp_path / "launcher.py"), str(out)], capture_output=True, text=True,
-                         timeout=120, env=env, cwd=tmp_path)
+    return subprocess.run([sys.executable, str(tmp_path / "launcher.py"), str(out), *args], capture_output=True,
+                          text=True, timeout=120, env=env, cwd=tmp_path)
+
+
+def test_forked_children_run_the_modules_main_with_their_own_log_status_and_name(tmp_path):
+    res = launch(tmp_path, LAUNCHER)
+    out = tmp_path / "out"
     assert res.returncode == 0, res.stdout + res.stderr
     result = json.loads(res.stdout.strip().splitlines()[-1])
     # exit statuses as subprocess.Popen gives them: the node's return value, -9 for SIGKILL, 1 for an exception,
@@ -153,14 +160,8 @@ def _alive(pid: int) -> bool:
 
 
 def _run_launcher(tmp_path, grace: float, how: str) -> tuple[subprocess.CompletedProcess, dict]:
-    (tmp_path / "standin_node.py").write_text(NODE)
-    (tmp_path / "launcher.py").write_text(KILLED_LAUNCHER)
-    out = tmp_path / "out"
-    out.mkdir()
-    env = {"PYTHONPATH": f"{tmp_path}:" + ":".join(p for p in sys.path if p), "PATH": "/usr/bin:/bin",
-           "RISER_HIL_FORK": "1"}
-    res = subprocess.run([sys.executable, str(tmp_path / "launcher.py"), str(out), str(grace), how],
-                         capture_output=True, text=True, timeout=120, env=env, cwd=tmp_path)
+    res = launch(tmp_path, KILLED_LAUNCHER, str(grace), how)
+    assert res.stdout.strip(), res.stderr
     return res, json.loads(res.stdout.strip().splitlines()[-1])
 
 
