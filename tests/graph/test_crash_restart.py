@@ -186,17 +186,18 @@ def test_the_bag_shows_the_gap_zero_thrust_and_the_rejoined_controller(crash_run
     print(f"zero thrust applied {(zero[0][0] - cmd[k]) / 1e9:.3f} s after the last command, "
           f"{len(zero)} rows until the new commands; held before it: {sorted({t for _, t in held})}")
     # what to read when this fails: the thrusts reported around the last command, and the last commands
-    near = [(rosbag2.stamp_ns(m) - int(cmd[k]), m.wrench.force.x) for _, m in bag.decoded("/riser/thrust")
-            if -50_000_000 <= rosbag2.stamp_ns(m) - cmd[k] <= 600_000_000]
-    account = (f"held {sorted({t for _, t in held})}, not answered by a thrust stamped <= the last command "
-               f"{sorted({t for _, t in held} - answers)}; thrusts near the last command (ns after it, N): {near}; "
-               f"the last commands' stamps: {cmd[max(0, k - 3):k + 1].tolist()}; rows after the first zero that are "
-               f"not zero (ns after the last command, N): {[(int(s - cmd[k]), t) for s, t in zero if t != 0.0][:10]}"
-               f"\n{bag_account(crash_run)}")
-    assert all(t in answers for _, t in held) and all(t == 0.0 for _, t in zero), account
+    def account() -> str:  # built only for a failure: it reads the bag again
+        near = [(rosbag2.stamp_ns(m) - int(cmd[k]), m.wrench.force.x) for _, m in bag.decoded("/riser/thrust")
+                if -50_000_000 <= rosbag2.stamp_ns(m) - cmd[k] <= 600_000_000]
+        return (f"held {sorted({t for _, t in held})}, not answered by a thrust stamped <= the last command "
+                f"{sorted({t for _, t in held} - answers)}; thrusts near the last command (ns after it, N): {near}; "
+                f"the last commands' stamps: {cmd[max(0, k - 3):k + 1].tolist()}; rows after the first zero that "
+                f"are not zero (ns after the last command, N): "
+                f"{[(int(s - cmd[k]), t) for s, t in zero if t != 0.0][:10]}\n{bag_account(crash_run)}")
+    assert all(t in answers for _, t in held) and all(t == 0.0 for _, t in zero), account()
     assert zero[0][0] - cmd[k] <= 2.5e9, (zero[0][0], cmd[k])
     zeros = [m.wrench.force.x for _, m in bag.decoded("/riser/thrust") if cmd[k] < rosbag2.stamp_ns(m) < cmd[k + 1]]
-    assert zeros and all(z == 0.0 for z in zeros), account
+    assert zeros and all(z == 0.0 for z in zeros), account()
 
 
 def test_the_restarted_controller_resumed_the_checkpointed_estimates(crash_run):

@@ -15,6 +15,8 @@ import textwrap
 import time
 from pathlib import Path
 
+from rosutil import pid_alive
+
 NODE = '''
 import json, os, sys, time
 from pathlib import Path
@@ -151,14 +153,6 @@ for k in kids.values():  # a launcher that stops its children itself
 '''
 
 
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()[0]
-    except FileNotFoundError:
-        return False
-    return state != "Z"
-
-
 def _run_launcher(tmp_path, grace: float, how: str) -> tuple[subprocess.CompletedProcess, dict]:
     res = launch(tmp_path, KILLED_LAUNCHER, str(grace), how)
     assert res.stdout.strip(), res.stderr
@@ -167,16 +161,16 @@ def _run_launcher(tmp_path, grace: float, how: str) -> tuple[subprocess.Complete
 
 def _gone(pids, within: float) -> list[int]:
     deadline = time.monotonic() + within
-    while any(map(_alive, pids)) and time.monotonic() < deadline:
+    while any(map(pid_alive, pids)) and time.monotonic() < deadline:
         time.sleep(0.05)
-    return [p for p in pids if _alive(p)]
+    return [p for p in pids if pid_alive(p)]
 
 
 def test_a_child_that_ignores_its_launchers_death_is_killed_by_the_warden_after_the_grace(tmp_path):
     res, seen = _run_launcher(tmp_path, 2.0, "die")
     assert res.returncode == -9, res.stderr
     pids, guard = seen["pids"], seen["warden"]
-    assert guard is not None and _alive(guard) and Path(f"/proc/{guard}/comm").read_text().strip() == "riser-warden"
+    assert guard is not None and pid_alive(guard) and Path(f"/proc/{guard}/comm").read_text().strip() == "riser-warden"
     try:
         assert not _gone([pids["polite"]], 30), "the polite child did not end on its parent-death SIGTERM"
         # the stubborn one had its SIGTERM and stayed (its handler returns): only the warden ends it
@@ -189,7 +183,7 @@ def test_a_child_that_ignores_its_launchers_death_is_killed_by_the_warden_after_
         assert not _gone([guard], 10), "the warden outlived the children it guards"
     finally:
         for pid in (*pids.values(), guard):
-            if _alive(pid):
+            if pid_alive(pid):
                 os.kill(pid, signal.SIGKILL)
     assert "polite: SIGTERM" in (tmp_path / "out" / "polite.log").read_text()
 
@@ -202,7 +196,7 @@ def test_the_warden_ends_with_the_children_after_a_normal_stop(tmp_path):
         # the launcher killed its children and exited: the warden goes at once, not after its 60 s grace
         assert not _gone([guard], 20), "the warden stayed after every child had ended"
     finally:
-        if _alive(guard):
+        if pid_alive(guard):
             os.kill(guard, signal.SIGKILL)
 
 

@@ -218,7 +218,7 @@ class RecorderNode(Node):
         self.channels[name] = cid
         write, clock = self.writer.write, time.time_ns
         track = self.run_end.seen if name in self.run_end.last or name == c.PLANT_METRICS else None
-        if name == c.DIAGNOSTICS and self.expect_reports and track is None:
+        if name == c.DIAGNOSTICS and self.expect_reports:
             track = self.note_report
         periodic = name in WALL_PERIODIC
 
@@ -257,6 +257,10 @@ class RecorderNode(Node):
                 "recording": "ready" if self.ready_timer.is_canceled() else "waiting for publishers",
                 **{f"messages {t.name}": t.count for t in self.writer.topics.values()}}
 
+    def publishing(self) -> set[str]:
+        """The recorded topics that have a publisher now."""
+        return {n for n, sub in self.subs.items() if sub.get_publisher_count() > 0}
+
     def note_report(self, name: str, data: bytes) -> None:
         """The status names of a /diagnostics message written to the bag (only while some expected ones are
         missing: one small message a second per node is deserialised)."""
@@ -279,7 +283,7 @@ class RecorderNode(Node):
         last sample of every per-sample topic is in (else the quiet spell must be LATE_TAIL_QUIET s)."""
         if self.reports_missing:
             return False
-        publishing = {n for n, sub in self.subs.items() if sub.get_publisher_count() > 0}
+        publishing = self.publishing()
         # a run that ended but whose last samples are still on their way (a loaded machine) is given longer; once
         # they are in, the quiet spell takes what was published with them (the final profile, faults report)
         ended_incomplete = self.run_end.final_ns is not None and not self.run_end.complete(publishing)
@@ -310,12 +314,11 @@ def main(args=None, drain: float = 0.3, drain_max: float = 5.0) -> int:
         why = "quiet" if quiet else f"its {drain_max:g} s bound"
         node.get_logger().info(f"stopped: {node.writer.count - before} messages taken in "
                                f"{time.monotonic() - stopped:.2f} s of drain, ended by {why}")
-        if not node.run_end.complete({n for n, sub in node.subs.items() if sub.get_publisher_count() > 0}) \
-                and node.run_end.final_ns is not None:
+        if not node.run_end.complete(node.publishing()) and node.run_end.final_ns is not None:
             missing = [t for t, st in node.run_end.last.items() if st < node.run_end.final_ns - 1_000]
             node.get_logger().warn(f"bag closed before the last sample of {', '.join(missing)} came in")
-        if node.reports_missing:
-            node.get_logger().warn(f"bag closed without a /diagnostics report of {', '.join(node.reports_missing)}")
+        if unreported := node.reports_missing:
+            node.get_logger().warn(f"bag closed without a /diagnostics report of {', '.join(unreported)}")
         executor.shutdown()
         node.writer.close()
         counts = ", ".join(f"{t.name} {t.count}" for t in node.writer.topics.values())

@@ -24,6 +24,7 @@ hooks); by default riser-hil execs its nodes.
 from __future__ import annotations
 
 import ctypes
+import functools
 import gc
 import importlib
 import os
@@ -45,27 +46,25 @@ def enabled() -> bool:
     return os.environ.get("RISER_HIL_FORK", "0") == "1"
 
 
-_ust: list[ctypes.CDLL | None] = []  # LTTng-UST once looked for: [the library] or [None] where not loaded
 SIGSET_BYTES = 128  # sizeof(sigset_t) in glibc (1024 bits), the hooks' saved signal mask
 
 
+@functools.lru_cache(maxsize=1)
 def _lttng_ust() -> ctypes.CDLL | None:
-    """The LTTng-UST library this process has loaded (with rclpy: ros2_tracing's tracepoints), or None."""
-    if not _ust:
-        _ust.append(None)
-        with open("/proc/self/maps") as maps:
-            paths = {parts[5].strip() for parts in (line.split(maxsplit=5) for line in maps) if len(parts) == 6}
-        for path in sorted(paths):
-            name = os.path.basename(path)
-            if name.startswith("liblttng-ust-") and not name.startswith("liblttng-ust-tracepoint") and ".so" in name:
-                try:
-                    lib = ctypes.CDLL(path, mode=os.RTLD_NOLOAD)
-                except OSError:
-                    continue
-                if all(hasattr(lib, f) for f in ("ust_before_fork", "ust_after_fork_parent", "ust_after_fork_child")):
-                    _ust[0] = lib
-                    break
-    return _ust[0]
+    """The LTTng-UST library this process has loaded (with rclpy: ros2_tracing's tracepoints), or None; looked
+    for once (a fork before rclpy is imported finds none, and the launcher forks after its imports)."""
+    with open("/proc/self/maps") as maps:
+        paths = {parts[5].strip() for parts in (line.split(maxsplit=5) for line in maps) if len(parts) == 6}
+    for path in sorted(paths):
+        name = os.path.basename(path)
+        if name.startswith("liblttng-ust-") and not name.startswith("liblttng-ust-tracepoint") and ".so" in name:
+            try:
+                lib = ctypes.CDLL(path, mode=os.RTLD_NOLOAD)
+            except OSError:
+                continue
+            if all(hasattr(lib, f) for f in ("ust_before_fork", "ust_after_fork_parent", "ust_after_fork_child")):
+                return lib
+    return None
 
 
 def fork() -> int:

@@ -171,8 +171,7 @@ def _run_graph(args: argparse.Namespace, params: dict, out: Path, param_file: Pa
 
                 recorder = start_recorder(args.record, out / "logs", env, params_file=param_file,
                                           exclude=unpublished_topics(args, params),
-                                          expect_reports=[n for n in expected_nodes(args) if n != "recorder"
-                                                          and n not in (args.external or [])])
+                                          expect_reports=[n for n in NODES if n not in (args.external or [])])
             live = start_live(args, out / "logs", env, param_file)
             status = follow_run(executor, mon, children, args, wall_limit(args, params), flag, out)
             wall = time.monotonic() - t0

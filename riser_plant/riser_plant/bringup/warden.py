@@ -24,7 +24,6 @@ from collections.abc import Iterable
 from riser_plant.bringup import forked
 
 GRACE_S = 10.0  # after the launcher's death: twice a node's own stop bound (riser-hil waits 5 s, then SIGKILLs)
-PR_SET_NAME = 15  # <linux/prctl.h>
 NAME = b"riser-warden"
 
 
@@ -79,7 +78,7 @@ def _watch(launcher: int, fds: list[int], grace: float) -> None:
             except OSError:
                 pass
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    ctypes.CDLL(None).prctl(PR_SET_NAME, ctypes.c_char_p(NAME), 0, 0, 0)
+    forked._libc.prctl(forked.PR_SET_NAME, ctypes.c_char_p(NAME), 0, 0, 0)
     live, deadline = set(fds), None
     while live:
         watched = list(live) if deadline is not None else [launcher, *live]
