@@ -9,10 +9,9 @@ from typing import NoReturn
 from collections.abc import Callable, Iterator
 
 import rclpy
-from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
-from rclpy.task import Future
 
 from riser_msgs_py.dds_profile import use_project_profile
 
@@ -168,46 +167,14 @@ def refuse_runtime_changes(node: Node) -> None:
     node.add_on_set_parameters_callback(check)
 
 
-class Wake:
-    """Ends a `serve` early: a callback that changes when its loop must next act (the plant's pacing starting)
-    calls set(); the loop passes take() as serve's `until`."""
-
-    def __init__(self) -> None:
-        self._future = Future()
-
-    def set(self) -> None:
-        if not self._future.done():
-            self._future.set_result(True)
-
-    def take(self) -> Future:
-        """The future to wait on: a new one once the last was set."""
-        if self._future.done():
-            self._future = Future()
-        return self._future
-
-
-def serve(executor, timeout_sec: float, until: Future | None = None) -> None:
-    """Run every callback that is ready or becomes ready within `timeout_sec` (wall) seconds, then return; at
-    once when `until` is done.
-
-    rclpy 7.1.6's EventsExecutor.spin_once runs one callback per call, and a call costs ~25-35 us of CPU even when
-    nothing is ready (and sleeps the thread's timer slack, ~50-100 us, for a zero timeout); its spin() busy-waits.
-    spin_until_future_complete with a future that nobody completes runs every event until the timeout in one call,
-    and ends on shutdown (ExternalShutdownException, which run_node takes as a normal end). Other executors:
-    spin_once (at most one callback)."""
-    if isinstance(executor, Executor):
-        executor.spin_once(timeout_sec=timeout_sec)
-    else:
-        executor.spin_until_future_complete(until if until is not None else Future(), timeout_sec=timeout_sec)
-
-
 def spin_until_shutdown(node: Node) -> None:
-    """Spin one node until a stop signal or shutdown (`running`), looking at that every 0.1 s."""
+    """Spin one node until rclpy shuts down."""
     executor = make_executor()
     executor.add_node(node)
+    # EventsExecutor.spin() (rclpy 7.1.6) busy-waits and ignores shutdown; spin_once does neither
     try:
         while running():
-            serve(executor, 0.1)
+            executor.spin_once(timeout_sec=0.1)
     finally:
         executor.shutdown()
 

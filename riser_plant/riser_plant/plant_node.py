@@ -33,8 +33,7 @@ from riser_msgs_py import diagnostics as dg
 from riser_msgs_py import monitoring as mon
 from riser_msgs_py import wire
 from riser_plant.fault_report import FaultReporter
-from riser_msgs_py.node_utils import (Wake, load_params, make_executor, refuse_runtime_changes, run_node, running,
-                                      serve, startup, warm_up)
+from riser_msgs_py.node_utils import load_params, make_executor, refuse_runtime_changes, run_node, running, startup, warm_up
 
 MODES = ("lockstep", "realtime")
 
@@ -100,7 +99,6 @@ class PlantNode(Node):
         self.msg_shear = cv.shear_msg(0.0, self.EI, 0)
         self.started = False
         self.pacing = False  # realtime: the wall clock runs once sample 0's thrust is in (on_thrust)
-        self.wake = Wake()  # ends spin_plant's wait when the pacing starts
         self.finished = False
         self.start_wall = time.monotonic()
         self.k = 0  # current sample
@@ -262,7 +260,6 @@ class PlantNode(Node):
             # the other), which is start-up, not loop latency
             self.pacing = True
             self.start_wall = time.monotonic()
-            self.wake.set()  # spin_plant waits for the first sample instant now, not its idle timeout
         if self.mode == "lockstep" and self.started and not self.finished and ns >= self.t_ns:
             self.tau = tau
             self.step()
@@ -424,7 +421,7 @@ def spin_plant(node: PlantNode, executor=None, drain=None) -> None:
     while running():
         busy = drain is not None and drain()
         wait = node.seconds_to_tick()
-        serve(executor, 0.0 if busy else 0.1 if wait is None else max(0.0, wait), until=node.wake.take())
+        executor.spin_once(timeout_sec=0.0 if busy else 0.1 if wait is None else max(0.0, wait))
         if wait is not None:
             node.tick()
 

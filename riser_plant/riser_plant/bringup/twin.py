@@ -130,13 +130,9 @@ class LocalBus:
     A message from another process (a stamp not expected) is deserialised and delivered as before.
     """
 
-    def __init__(self, nodes: list, wake=None) -> None:
-        """`wake`: a riser_msgs_py.node_utils.Wake, set whenever a message is queued, so that a message published
-        by a callback while the loop waits (a driver's watchdog, a message from another process) is delivered
-        at once, not at the next sample instant."""
+    def __init__(self, nodes: list) -> None:
         from collections import deque
 
-        self.wake = wake
         self.queue: deque = deque()
         self.expected: dict[int, deque] = {}  # id(subscription) -> stamps [ns] of the DDS copies to drop, in order
         self.routes: dict[str, list] = {}  # topic -> [(node, subscription, original callback)]
@@ -160,7 +156,7 @@ class LocalBus:
         self.outstanding = 0  # DDS copies expected and not yet taken
 
     def _publisher(self, pub, wire_publish, targets):
-        expected, queue, wake = self.expected, self.queue, self.wake
+        expected, queue = self.expected, self.queue
         lifecycle = hasattr(pub, "is_activated")
         encode = encoder_for(pub.msg_type)
         if encode is None and any(wants_bytes for *_, wants_bytes in targets):
@@ -178,8 +174,6 @@ class LocalBus:
                 stamps.append(ns)
                 queue.append((callback, data if wants_bytes else fast_copy(msg)))
             self.outstanding += len(targets_expected)
-            if wake is not None:
-                wake.set()
             wire_publish(msg if data is None else data)
 
         return publish
@@ -205,8 +199,8 @@ class LocalBus:
     def drain(self, limit: int = 64) -> bool:
         """Deliver queued messages in order (and what those callbacks publish in turn), at most `limit` (about ten
         lockstep samples), so that the executor runs between; True if any was delivered: then the executor is
-        polled once without blocking (node_utils.serve with a zero timeout), which takes every wire copy that is
-        ready in one call."""
+        polled once without blocking, which takes every wire copy that is ready (an EventsExecutor spin_once
+        runs every ready event; each call costs tens of microseconds even when idle, so one per batch)."""
         queue = self.queue
         if not queue:
             return False
@@ -229,7 +223,7 @@ def spin_composed(nodes: list, local: bool = True) -> None:
     for node in nodes:
         executor.add_node(node)
     plant = next(n for n in nodes if isinstance(n, PlantNode))
-    bus = LocalBus(nodes, wake=plant.wake) if local else None
+    bus = LocalBus(nodes) if local else None
     try:
         spin_plant(plant, executor, drain=bus.drain if bus is not None else None)
     finally:
