@@ -247,6 +247,10 @@ MUTANTS = (
            "return self.start_wall + (self.k + 1) * self.period / self.rtf - time.monotonic()",
            "return self.start_wall + (self.k + 2) * self.period / self.rtf - time.monotonic()",
            "the realtime plant wakes one period after each sample instant (two samples closed at once)", (RT_PACING,)),
+    Mutant("clock_every_floored", "pacing", PLANT_NODE,
+           "max(1, int(round(clock_period / self.period)))", "max(1, int(clock_period / self.period))",
+           "hil.clock_period / control.period truncated, not rounded (0.037 / 0.01: /clock every 3rd sample, not 4th)",
+           ("tests/graph/test_nodes_inprocess.py::test_the_plant_publishes_clock_every_clock_period",)),
     # ---- multi-host ----
     Mutant("external_node_started_anyway", "multihost", SUPERVISOR, "        if name in external:  # started by the user",
            "        if name in ():  # started by the user", "riser-hil --external plant starts its own plant as well",

@@ -110,6 +110,48 @@ def test_realtime_plant_ignores_a_thrust_stamped_beyond_the_thrust_timeout(conte
         node.destroy_node()
 
 
+@pytest.mark.parametrize("clock_period,every", [(0.0, 1), (0.05, 5), (0.037, 4)])
+def test_the_plant_publishes_clock_every_clock_period(context, clock_period, every):
+    """/clock is what use_sim_time followers (the actuator's watchdog timer) run on: every sample by default,
+    every round(hil.clock_period / control.period) samples when set (a 1 kHz rig's followers need far fewer);
+    the sensors go every sample either way."""
+    import time
+
+    from rclpy.executors import SingleThreadedExecutor
+    from rosgraph_msgs.msg import Clock
+
+    from riser_msgs_py import contract as c
+    from riser_msgs_py import convert as cv
+    from riser_plant.plant_node import PlantNode
+
+    node = PlantNode("plant_under_test", context=context, parameter_overrides=_overrides(
+        hil__mode="lockstep", control__period=0.01, hil__clock_period=clock_period))
+    probe = rclpy.create_node("clock_probe", context=context)
+    clocks: list[int] = []
+    probe.create_subscription(Clock, c.CLOCK, lambda m: clocks.append(cv.stamp_ns(m.clock)), c.QOS_CLOCK)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(probe)
+    try:
+        end = time.monotonic() + 20.0
+        while node.pub_clock.get_subscription_count() == 0:
+            assert time.monotonic() < end, "the probe's /clock subscription never matched the plant's publisher"
+            executor.spin_once(timeout_sec=0.05)
+        node.started = True
+        for k in range(1, 31):  # the thrust of sample k - 1: the plant steps and publishes sample k
+            node.on_thrust(cv.wrench_msg(0.0, node.t_ns))
+            assert node.k == k
+            deadline = time.monotonic() + 10.0
+            while (not clocks or clocks[-1] != node.t_ns) and k % every == 0:
+                assert time.monotonic() < deadline, f"no /clock for sample {k}: got {clocks}"
+                executor.spin_once(timeout_sec=0.05)
+        executor.spin_once(timeout_sec=0.2)  # anything published after the last expected one
+        assert clocks == [k * 10_000_000 for k in range(1, 31) if k % every == 0]
+    finally:
+        executor.shutdown()
+        probe.destroy_node()
+        node.destroy_node()
+
+
 @pytest.mark.parametrize("module,args,needle", [
     ("riser_plant.drivers.backlash_actuator", ["-p", "backlash.B:=-1.0"], "backlash: varrho must be > 0 and B >= 0"),
     ("riser_plant.drivers.backlash_actuator", ["-p", "hil.watchdog_timeout:=0.0"], "hil.watchdog_timeout must be > 0"),
