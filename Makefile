@@ -9,7 +9,7 @@ RESULTS ?= results
 # or the suite starts (some environments set this variable)
 unexport PYTHONDONTWRITEBYTECODE
 
-.PHONY: demo test lint docs js-deps collect mutants venv kernels bench bench-auth bench-hil bench-live bench-bags bench-thruster bench-sensors bench-modbus bench-exact bench-sweep bench-cpu bench-cpu-profile sweep-demo soak clean
+.PHONY: demo test lint docs js-deps collect mutants venv kernels bench bench-auth bench-hil bench-live bench-bags bench-thruster bench-sensors bench-modbus bench-exact bench-sweep bench-cpu bench-cpu-profile bench-msg sweep-demo soak clean
 
 venv: $(STAMP)
 
@@ -155,6 +155,10 @@ bench-live: $(STAMP) $(JS_DEPS)
 # bench/cpu_baseline.json, "--write-baseline" to renew it, "--only 100hz --repeat 3" for medians of a subset
 bench-cpu: $(KERNELS)
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(BIN)/python bench/cpu.py $(CPU_ARGS)
+
+# what one message hop and one wake-up cost this machine: the floor under the CPU per sample (docs/cpu.md)
+bench-msg: $(STAMP)
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(BIN)/python bench/msg_cost.py $(MSG_ARGS)
 
 # the top CPU consumers of each node of one configuration, sampled with py-spy (PROFILE_ARGS="--config composed-100hz")
 bench-cpu-profile: $(KERNELS)
