@@ -117,7 +117,12 @@ QOS_MONITOR = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200, reliability
 # The final metrics are latched so that a late subscriber still gets them.
 QOS_LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-QOS_CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+# /clock: reliable, volatile (a node that starts late takes the time from the next message, not a backlog), and
+# 1000 samples of history like the control topics: a reliable reader that falls behind (a recorder on a
+# loaded machine, while a lockstep 1 kHz run publishes several thousand a second) is repaired from that
+# history once the shared-memory queue of its port (about 500 messages) has overflowed; with 10, such a
+# recorder's bag lost /clock samples.
+QOS_CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
 
 

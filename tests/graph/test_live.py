@@ -172,8 +172,8 @@ def test_decoded_values_are_the_recorded_ones_at_the_same_stamps(live_run, topic
 
 
 def test_server_time_is_the_plants_clock(live_run):
-    """Server time = the plant's sample instants k * 10 ms (/clock is keep-last 10, so a recorder under load may
-    miss some of them: most, not all, must be in the bag too)."""
+    """Server time = the plant's sample instants k * 10 ms (/clock is volatile, so a recorder matched after the
+    first samples misses those: most, not all, must be in the bag too)."""
     bag, lines = live_run["bag"], live_run["lines"]
     clock = {rosbag2.stamp_ns(m) for _, m in bag.decoded("/clock")}
     times = [int(x["timestamp"]) for x in of_kind(lines, "time")]

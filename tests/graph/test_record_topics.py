@@ -113,3 +113,53 @@ def test_a_recorder_told_whose_reports_to_expect_drains_until_the_bag_has_them(t
     bag = rosbag2.open_bag(bag_path)
     assert "late_node" in {s.name for _, m in bag.decoded(dg.DIAGNOSTICS) for s in m.status}
     assert "ended by quiet" in (tmp_path / "record.log").read_text()
+
+
+def test_a_recorder_stopped_while_900_clocks_go_out_still_records_every_one(tmp_path):
+    """/clock's publisher keeps the last 1000 samples for a reliable reader that falls behind, as the control
+    topics' publishers do (contract.QOS_CLOCK): a recorder that does not run while 900 /clock messages go out
+    (SIGSTOP: a stall of a loaded machine, here made on purpose) still records every one. With a history of 10
+    the shared-memory queue of the recorder's port (~500 messages) overflows and 336 of these 920 were lost."""
+    import os
+    import signal
+
+    from rosgraph_msgs.msg import Clock
+
+    from rosutil import new_domain
+    from riser_msgs_py import contract as c
+    from riser_msgs_py import convert as cv
+    from riser_plant.bringup.recording import recorder_command
+
+    domain = new_domain()
+    env = ros_env(domain, tmp_path)
+    bag_path = tmp_path / "bag"
+    with ros_node(domain, tmp_path, name="clock_source") as (node, spin):
+        pub = node.create_publisher(Clock, c.CLOCK, c.QOS_CLOCK)
+        rec = start(recorder_command(bag_path, topics=[c.CLOCK]), env, tmp_path / "record.log")
+        try:
+            wait_for_text(tmp_path / "record.log", "recorder: ready", rec, timeout=60)
+            assert spin(30, lambda: pub.get_subscription_count() > 0), "the recorder never subscribed to /clock"
+            stamps = [k * 1_000_000 for k in range(1, 921)]
+            for ns in stamps[:10]:
+                pub.publish(cv.clock_msg(ns))
+            assert pub.wait_for_all_acked(rclpy_duration(30)), "the recorder did not take the first /clock messages"
+            os.kill(rec.pid, signal.SIGSTOP)
+            try:
+                for ns in stamps[10:910]:
+                    pub.publish(cv.clock_msg(ns))
+            finally:
+                os.kill(rec.pid, signal.SIGCONT)
+            for ns in stamps[910:]:
+                pub.publish(cv.clock_msg(ns))
+            assert pub.wait_for_all_acked(rclpy_duration(30)), "the recorder did not catch up with /clock"
+        finally:
+            code = stop(rec, grace=30)
+    assert code == 0, (tmp_path / "record.log").read_text()
+    got = [cv.stamp_ns(m.clock) for _, m in rosbag2.open_bag(bag_path).decoded(c.CLOCK)]
+    assert got == stamps, f"{len(stamps) - len(set(got))} of {len(stamps)} /clock messages missing from the bag"
+
+
+def rclpy_duration(seconds: float):
+    from rclpy.duration import Duration
+
+    return Duration(seconds=seconds)
