@@ -22,6 +22,7 @@ from pathlib import Path
 from collections.abc import Sequence
 
 from riser_plant import rosbag2
+from riser_plant.bringup.recording import ros_list
 from riser_core.cli.common import EXIT_BAD_INPUT, ErrorParser, Progress, add_force_arg, add_params_arg, add_quiet_arg, examples
 from riser_core.errors import RiserError
 
@@ -88,10 +89,6 @@ def build_parser() -> argparse.ArgumentParser:
                         help="only these topics (record: any topic of the graph, e.g. /rosout)")
         sp.add_argument("--exclude", action="extend", nargs="+", default=[], metavar="T", help="not these topics")
     return p
-
-
-def ros_list(values: Sequence[str]) -> str:
-    return "[" + ", ".join(repr(v) for v in values) + "]"
 
 
 def cmd_record(args: argparse.Namespace) -> int:

@@ -49,18 +49,23 @@ class Recorder:
             return self.proc.wait(timeout=5)
 
 
+def ros_list(values: Sequence[str]) -> str:
+    """A list of strings as the value of a `-p name:=value` ROS argument."""
+    return "[" + ", ".join(repr(v) for v in values) + "]"
+
+
 def recorder_command(bag: Path, topics: Sequence[str] = (), exclude: Sequence[str] = (),
                      params_file: Optional[Path] = None, expect_reports: Sequence[str] = ()) -> list[str]:
     """The command line of a recorder process."""
     cmd = [sys.executable, "-m", "riser_plant.bagtools.recorder_node", "--ros-args", "-p", f"bag:={bag}"]
     if topics:
-        cmd += ["-p", f"topics:=[{', '.join(repr(t) for t in topics)}]"]
+        cmd += ["-p", f"topics:={ros_list(topics)}"]
     if exclude:
-        cmd += ["-p", f"exclude:=[{', '.join(repr(t) for t in exclude)}]"]
+        cmd += ["-p", f"exclude:={ros_list(exclude)}"]
     if params_file is not None:
         cmd += ["-p", f"params_file:={params_file}"]
     if expect_reports:
-        cmd += ["-p", f"expect_reports:=[{', '.join(repr(n) for n in expect_reports)}]"]
+        cmd += ["-p", f"expect_reports:={ros_list(expect_reports)}"]
     return cmd
 
 
