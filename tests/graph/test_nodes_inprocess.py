@@ -9,7 +9,7 @@ import rclpy
 from rclpy.parameter import Parameter
 
 from helpers import params_with
-from rosutil import ros_env
+from rosutil import ros_env, wait_for
 from riser_core.plant.actuator import Actuator
 from riser_core.control.controllers import Controller
 
@@ -115,8 +115,6 @@ def test_the_plant_publishes_clock_every_clock_period(context, clock_period, eve
     """/clock is what use_sim_time followers (the actuator's watchdog timer) run on: every sample by default,
     every round(hil.clock_period / control.period) samples when set (a 1 kHz rig's followers need far fewer);
     the sensors go every sample either way."""
-    import time
-
     from rclpy.executors import SingleThreadedExecutor
     from rosgraph_msgs.msg import Clock
 
@@ -131,19 +129,19 @@ def test_the_plant_publishes_clock_every_clock_period(context, clock_period, eve
     probe.create_subscription(Clock, c.CLOCK, lambda m: clocks.append(cv.stamp_ns(m.clock)), c.QOS_CLOCK)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(probe)
+    def spin() -> None:
+        executor.spin_once(timeout_sec=0.05)
+
     try:
-        end = time.monotonic() + 20.0
-        while node.pub_clock.get_subscription_count() == 0:
-            assert time.monotonic() < end, "the probe's /clock subscription never matched the plant's publisher"
-            executor.spin_once(timeout_sec=0.05)
+        assert wait_for(lambda: node.pub_clock.get_subscription_count() > 0, 20.0, spin), \
+            "the probe's /clock subscription never matched the plant's publisher"
         node.started = True
         for k in range(1, 31):  # the thrust of sample k - 1: the plant steps and publishes sample k
             node.on_thrust(cv.wrench_msg(0.0, node.t_ns))
             assert node.k == k
-            deadline = time.monotonic() + 10.0
-            while (not clocks or clocks[-1] != node.t_ns) and k % every == 0:
-                assert time.monotonic() < deadline, f"no /clock for sample {k}: got {clocks}"
-                executor.spin_once(timeout_sec=0.05)
+            if k % every == 0:
+                assert wait_for(lambda: bool(clocks) and clocks[-1] == node.t_ns, 10.0, spin), \
+                    f"no /clock for sample {k}: got {clocks}"
         executor.spin_once(timeout_sec=0.2)  # anything published after the last expected one
         assert clocks == [k * 10_000_000 for k in range(1, 31) if k % every == 0]
     finally:

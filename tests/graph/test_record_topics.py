@@ -123,6 +123,7 @@ def test_a_recorder_stopped_while_900_clocks_go_out_still_records_every_one(tmp_
     import os
     import signal
 
+    from rclpy.duration import Duration
     from rosgraph_msgs.msg import Clock
 
     from rosutil import new_domain
@@ -142,7 +143,7 @@ def test_a_recorder_stopped_while_900_clocks_go_out_still_records_every_one(tmp_
             stamps = [k * 1_000_000 for k in range(1, 921)]
             for ns in stamps[:10]:
                 pub.publish(cv.clock_msg(ns))
-            assert pub.wait_for_all_acked(rclpy_duration(30)), "the recorder did not take the first /clock messages"
+            assert pub.wait_for_all_acked(Duration(seconds=30)), "the recorder did not take the first /clock messages"
             os.kill(rec.pid, signal.SIGSTOP)
             try:
                 for ns in stamps[10:910]:
@@ -151,15 +152,9 @@ def test_a_recorder_stopped_while_900_clocks_go_out_still_records_every_one(tmp_
                 os.kill(rec.pid, signal.SIGCONT)
             for ns in stamps[910:]:
                 pub.publish(cv.clock_msg(ns))
-            assert pub.wait_for_all_acked(rclpy_duration(30)), "the recorder did not catch up with /clock"
+            assert pub.wait_for_all_acked(Duration(seconds=30)), "the recorder did not catch up with /clock"
         finally:
             code = stop(rec, grace=30)
     assert code == 0, (tmp_path / "record.log").read_text()
     got = [cv.stamp_ns(m.clock) for _, m in rosbag2.open_bag(bag_path).decoded(c.CLOCK)]
     assert got == stamps, f"{len(stamps) - len(set(got))} of {len(stamps)} /clock messages missing from the bag"
-
-
-def rclpy_duration(seconds: float):
-    from rclpy.duration import Duration
-
-    return Duration(seconds=seconds)
