@@ -144,6 +144,11 @@ def measure(rate: float, qos_name: str, seconds: float, domain: int, tmp: Path) 
         a = {"pub": thread_cpu(pub.pid), "sub": thread_cpu(sub.pid)}
         time.sleep(seconds)
         b = {"pub": thread_cpu(pub.pid), "sub": thread_cpu(sub.pid)}
+        time.sleep(0.5)  # the subscriber writes its count every 0.2 s
+        received = int((run / "sub").read_text() or 0)
+        if received < 0.9 * rate * (1.0 + seconds):  # what went out until the second snapshot
+            raise SystemExit(f"msg_cost: the subscriber took {received} messages, fewer than were sent "
+                             f"({rate:g} Hz, {qos_name}): the figures would not be per message")
         return {side: {g: b[side][g] - a[side][g] for g in GROUPS} for side in a}
     finally:
         for proc in (pub, sub):
