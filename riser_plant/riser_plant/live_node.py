@@ -2,7 +2,8 @@
 """`riser-live`: watch the running graph in Foxglove: a Foxglove WebSocket server (Foxglove SDK) of every topic.
 
     riser-live [--ros-args -p port:=8765 -p host:=127.0.0.1 -p max_rate_hz:=50.0
-               -p rates:="['/riser/profile=0', ...]" -p queue_depth:=64 -p params_file:=RUN/params.yaml]
+               -p rates:="['/riser/profile=0', ...]" -p queue_depth:=64 -p params_file:=RUN/params.yaml
+               -p scheduling:=idle]
     riser-hil ... --live [PORT] [--live-host HOST]
 
 Every topic the graph has (found every `discovery_period` s, /rosout and /diagnostics included) becomes one
@@ -14,9 +15,11 @@ is the plant's simulation time, read from /riser/plant/state (the output rate) w
 from /clock (every sample); the run's parameter file is served read-only (Foxglove's Parameters panel shows
 it; a set is refused).
 
-It must never disturb the rig, so the subscription callback does three cheap things and returns: decimate
-(at most `max_rate_hz` messages a second per topic, `rates` overrides per topic, 0 = all), skip topics no
-client subscribes to, and append to a bounded per-topic queue (full: the oldest frame is dropped and counted).
+It must never disturb the rig. Its threads run in the lowest CPU class (SCHED_IDLE; `scheduling:=normal` for the
+ordinary one): on a machine the rig keeps busy the bridge waits, and loses frames, rather than delaying a node.
+The subscription callback does three cheap things and returns: decimate (at most `max_rate_hz` messages a
+second per topic, `rates` overrides per topic, 0 = all), skip topics no client subscribes to, and append to a
+bounded per-topic queue (full: the oldest frame is dropped and counted).
 A sender thread empties the queues into the SDK, whose per-client backlog is bounded as well (a slow client
 loses its oldest data; a client that does not read its control messages is disconnected). Counts of frames
 forwarded, decimated and dropped are on /diagnostics. The port is bound to 127.0.0.1 unless `host` says
@@ -39,6 +42,9 @@ from collections.abc import Sequence
 
 DEFAULT_PORT = 8765
 DEFAULT_HOST = "127.0.0.1"
+# the bridge's CPU class: "idle" (SCHED_IDLE, the default: it runs only on CPU time the rig's nodes do not want,
+# so on a loaded machine it loses frames, never the rig a sample) or "normal" (the ordinary class, like the nodes)
+SCHEDULING = ("idle", "normal")
 READY = "riser-live: listening on"
 
 
@@ -170,6 +176,7 @@ def make_node():
     from riser_msgs_py import contract as c
     from riser_msgs_py import diagnostics as dg
     from riser_plant.bagtools.recorder_node import message_class
+    from riser_plant.bringup.rt_tuning import idle_scheduling, scheduling_of
     from riser_plant.rosbag2 import typestore
 
     class ReadOnlyParameters(ServerListener):
@@ -202,7 +209,10 @@ def make_node():
             self.depth = int(self.declare_parameter("queue_depth", 64).value)
             params_file = str(self.declare_parameter("params_file", "").value)
             period = float(self.declare_parameter("discovery_period", 1.0).value)
+            scheduling = str(self.declare_parameter("scheduling", "idle").value)
             try:
+                if scheduling not in SCHEDULING:
+                    raise ValueError(f"scheduling must be one of {', '.join(SCHEDULING)}, got '{scheduling}'")
                 if not 0 <= self.port <= 65535:
                     raise ValueError(f"port must be in 0..65535 (0: any free port), got {self.port}")
                 if not self.max_rate >= 0:
@@ -214,6 +224,9 @@ def make_node():
             except (ValueError, OSError) as exc:
                 self.get_logger().fatal(str(exc))
                 raise SystemExit(2) from exc
+            if scheduling == "idle":
+                idle_scheduling()  # before the server's threads start: they inherit it
+            self.scheduling = scheduling_of(0)[0]
             self.refused_sets = 0
             self.subscriptions_open = 0
             self.bridge = LiveBridge()
@@ -322,7 +335,7 @@ def make_node():
                     "ros_subscriptions": len(self.subs),
                     "forwarded": sum(f.forwarded for f in fws), "decimated": sum(f.decimated for f in fws),
                     "dropped": dropped, "parameter_sets_refused": self.refused_sets,
-                    "max_rate_hz": self.max_rate,
+                    "max_rate_hz": self.max_rate, "scheduling": self.scheduling,
                     **{f"dropped {f.topic}": f.dropped for f in fws if f.dropped}}
 
         def destroy_node(self) -> None:

@@ -215,6 +215,7 @@ def test_a_stalled_then_vanished_client_does_not_disturb_the_rig(live_run):
     assert len(reports) >= 3, "the bridge's /diagnostics reports are missing from the recorded run"
     last = {kv.key: kv.value for kv in reports[-1].values}
     assert int(last["forwarded"]) > 0 and int(last["decimated"]) > 0 and "dropped" in last  # 100 Hz topics, 50 Hz cap
+    assert last["scheduling"] == "SCHED_IDLE", last  # the lowest CPU class, read back from the kernel
     # both clients gone: the bridge holds a ROS subscription for /clock only (a topic nobody watches costs nothing)
     assert int(last["client_subscriptions"]) == 0 and int(last["ros_subscriptions"]) == 1, last
     assert max(int(dict((kv.key, kv.value) for kv in r.values)["ros_subscriptions"]) for r in reports) > 10

@@ -126,3 +126,28 @@ def test_rt_priority_puts_the_three_nodes_on_sched_fifo(tmp_path):
     # the launcher itself (and so its monitor) stays an ordinary process
     assert os.sched_getscheduler(0) == os.SCHED_OTHER
     assert hil["plant"]["late_samples"] < hil["plant"]["samples"]  # the loop ran: not every sample late
+
+
+IDLE_PROBE = """
+import json, os, threading
+from riser_plant.bringup.rt_tuning import idle_scheduling, scheduling_of
+hold = threading.Event()
+before = threading.Thread(target=hold.wait)  # a thread that exists before (like the DDS threads of a node)
+before.start()
+changed = idle_scheduling()
+after = threading.Thread(target=hold.wait)  # one started afterwards (like the WebSocket server's)
+after.start()
+print(json.dumps({"changed": changed, "policies": {t: scheduling_of(int(t))[0] for t in os.listdir("/proc/self/task")}}))
+hold.set()
+"""
+
+
+def test_idle_scheduling_puts_every_thread_of_the_process_on_sched_idle_and_new_threads_inherit_it():
+    """riser-live's CPU class (live_node: `scheduling` idle by default): every thread, the ones that already ran
+    and the ones started after, runs SCHED_IDLE, in a process of its own (the test's own stays as it is)."""
+    res = subprocess.run([sys.executable, "-c", IDLE_PROBE], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    assert out["changed"] == 2  # the main thread and the one started before
+    assert len(out["policies"]) == 3 and set(out["policies"].values()) == {"SCHED_IDLE"}, out["policies"]
+    assert os.sched_getscheduler(0) == os.SCHED_OTHER

@@ -60,11 +60,28 @@ def fifo_preexec(priority: Optional[int]) -> Optional[Callable[[], None]]:
     return apply
 
 
+POLICY_NAMES = {os.SCHED_OTHER: "SCHED_OTHER", os.SCHED_FIFO: "SCHED_FIFO", os.SCHED_RR: "SCHED_RR",
+                os.SCHED_BATCH: "SCHED_BATCH", os.SCHED_IDLE: "SCHED_IDLE"}
+
+
 def scheduling_of(pid: int) -> tuple[str, int]:
-    """(policy name, priority) of a process, for the run's summary and for tests."""
+    """(policy name, priority) of a process (or of one thread: a thread id), for the run's summary and for tests."""
     policy = os.sched_getscheduler(pid)
-    names = {os.SCHED_OTHER: "SCHED_OTHER", os.SCHED_FIFO: "SCHED_FIFO", os.SCHED_RR: "SCHED_RR"}
-    return names.get(policy, str(policy)), os.sched_getparam(pid).sched_priority
+    return POLICY_NAMES.get(policy, str(policy)), os.sched_getparam(pid).sched_priority
+
+
+def idle_scheduling() -> int:
+    """Put every thread of this process on SCHED_IDLE (the lowest class: it runs only on CPU time no ordinary or
+    real-time thread wants; no privilege needed); threads started later inherit it from the one that starts them.
+    For a process that watches the rig and must never take CPU from its control loop (riser-live). Returns the
+    number of threads changed."""
+    tids = [int(t) for t in os.listdir("/proc/self/task")]
+    for tid in tids:
+        try:
+            os.sched_setscheduler(tid, os.SCHED_IDLE, os.sched_param(0))
+        except ProcessLookupError:  # a thread that ended in between
+            pass
+    return len(tids)
 
 
 class CpuLatencyRequest:
