@@ -1,7 +1,7 @@
 """Late samples of realtime riser-hil runs, several variants interleaved in one sitting (figures, no assertions).
 
     .venv/bin/python bench/realtime.py [--seconds 60] [--repeats 2] [--variants base sensors ...]
-                                        [--before REV] [--after REV]
+                                        [--before REV] [--after REV] [--rev-variants V ...]
     make bench-live     # the live view's cases: base live client composed1k client1k layout1k, 30 s runs
 
 Every variant is riser-hil in realtime at a real-time factor of 1 with its defaults (adaptive_inverse_hil at
@@ -18,9 +18,10 @@ Variants:
   live1k        composed1k + --live (no client);
   client1k      composed1k + --live and the client on every channel;
   layout1k      composed1k + --live and the client on the topics of the shipped layout (bags/foxglove_layout.json).
-`--before REV --after REV` adds `base` (and `composed1k` when it is among the variants) at two revisions of this
-repository, each from its own git worktree (PYTHONPATH points at it; the venv is this checkout's): a change's
-before/after figures in one sitting, e.g. `--before a684f3f^ --after a684f3f` for signed commands.
+`--before REV --after REV` adds `base` (and `composed1k` when it is among the variants; `--rev-variants` chooses
+others) at two revisions of this repository, each from its own git worktree (PYTHONPATH points at it; the venv
+is this checkout's): a change's before/after figures in one sitting, e.g. `--before a684f3f^ --after a684f3f`
+for signed commands.
 Traffic stays on loopback. The machine may be shared: the load average is printed beside every run.
 """
 from __future__ import annotations
@@ -129,6 +130,9 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--variants", nargs="+", default=["base", "sensors", "live", "client"], choices=sorted(VARIANTS))
     p.add_argument("--before", metavar="REV", help="also run base (and composed1k) at this revision (with --after)")
     p.add_argument("--after", metavar="REV", help="also run base (and composed1k) at this revision (with --before)")
+    p.add_argument("--rev-variants", nargs="+", choices=sorted(VARIANTS), metavar="VARIANT",
+                   help="the variants run at --before and --after (default: base, and composed1k when it is among "
+                        "--variants)")
     args = p.parse_args(argv)
     if (args.before is None) != (args.after is None):
         p.error("--before and --after go together")
@@ -140,9 +144,8 @@ def main(argv: list[str] | None = None) -> None:
         for tag, rev in (("before", args.before), ("after", args.after)):
             if rev is not None:
                 tree = worktree(rev, Path(tmp) / tag)
-                cases.append((f"base @ {rev}", (), False, "", tree))
-                if "composed1k" in args.variants:
-                    cases.append((f"composed1k @ {rev}", HIL_1K, False, "", tree))
+                at_rev = args.rev_variants or ["base", *(["composed1k"] if "composed1k" in args.variants else [])]
+                cases += [(f"{v} @ {rev}", *VARIANTS[v], tree) for v in at_rev]
         results: dict[str, list[dict]] = {c[0]: [] for c in cases}
         domain = 170  # 170..184: no test file uses them
         print(f"realtime riser-hil, {args.seconds:g} s per run, {args.repeats} runs per variant, interleaved "
