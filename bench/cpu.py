@@ -51,8 +51,9 @@ CLK_TCK = os.sysconf("SC_CLK_TCK")
 ROLES = {"riser_plant.plant_node": "plant", "riser_plant.drivers.backlash_actuator": "actuator",
          "riser_controller.controller_node": "controller", "riser_plant.bringup.twin": "twin",
          "riser_plant.drivers.modbus.thruster": "modbus_thruster", "riser_plant.drivers.modbus.emulator": "emulator",
-         "riser_plant.bagtools.recorder_node": "recorder", "riser_plant.bringup.hil": "launcher"}
-ORDER = ("launcher", "plant", "actuator", "controller", "twin", "modbus_thruster", "emulator", "recorder")
+         "riser_plant.bagtools.recorder_node": "recorder", "riser_plant.bringup.hil": "launcher",
+         "riser_plant.live_node": "live"}
+ORDER = ("launcher", "plant", "actuator", "controller", "twin", "modbus_thruster", "emulator", "recorder", "live")
 GRAPHS = {"3proc": (), "composed": ("--composed",), "modbus": ("--actuator", "modbus")}
 RATES = {"100hz": ("0.01", 100.0), "1khz": ("0.001", 1000.0)}
 # simulated seconds (short, long) of the pair: the difference is the measured stretch

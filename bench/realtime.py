@@ -7,7 +7,10 @@
 Every variant is riser-hil in realtime at a real-time factor of 1 with its defaults (adaptive_inverse_hil at
 100 Hz, thruster.yaml) plus what the variant adds; the variants run A B C A B C ... so that the load of the
 machine falls on all of them alike. A sample is late when its thrust has not reached the plant by the next
-sample instant (summary.json, hil.plant).
+sample instant (summary.json, hil.plant). Beside the late samples, the CPU per sample (user + sys of every
+thread, /proc/<pid>/stat, from the plant's first sample to its last, as bench/cpu.py reads it) of the rig's
+processes (launcher, nodes, recorder) and of the bridge: a measure of what a variant costs the rig that the
+machine's other tenants disturb far less than they disturb the late samples.
 
 Variants:
   base          the defaults (signed commands, differences);
@@ -30,6 +33,7 @@ import argparse
 import json
 import os
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -38,6 +42,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 CLIENT = REPO / "tests" / "js" / "live_client.cjs"  # Foxglove's npm client (tests/js; `make js-deps`)
 from riser_plant.live_node import LiveProcess, layout_topics  # noqa: E402
+from cpu import follow  # noqa: E402  (bench/cpu.py: CPU of every process of the run when sampling starts and ends)
 
 HIL_1K = ("--composed", "--controller", "adaptive_inverse_sd", "--control-period", "0.001")
 # name: (riser-hil arguments, --live, client: "" none, "all" every channel, "layout" the shipped layout's topics)
@@ -100,7 +105,8 @@ def run(out: Path, domain: int, seconds: float, args: tuple[str, ...], live: boo
             viewer = subprocess.Popen([shutil.which("node") or "node", str(CLIENT), url, str(seconds + 30), *which],
                                       env=node_env, stdout=sink, stderr=subprocess.DEVNULL)
             sink.close()
-        status = hil.wait(timeout=seconds * 10 + 300)
+        snaps = follow(hil, out / "logs" / ("twin.log" if "--composed" in args else "plant.log"))
+        status = hil.returncode
     finally:
         if viewer is not None:
             viewer.terminate()
@@ -112,15 +118,22 @@ def run(out: Path, domain: int, seconds: float, args: tuple[str, ...], live: boo
     if status != 0:
         raise SystemExit(f"riser-hil failed ({status}): {(out.parent / f'{out.name}.err').read_text()[-2000:]}")
     plant = json.loads((out / "summary.json").read_text())["hil"]["plant"]
-    return {"late": int(plant["late_samples"]), "samples": int(plant["samples"]),
-            "p99_ms": 1e3 * float(plant["latency_p99"])}
+    if len(snaps) != 2:
+        raise SystemExit(f"riser-hil ended without the plant logging its start and end of sampling ({out / 'logs'})")
+    first, last = snaps
+    spent = {role: sum(last[role]) - sum(first.get(role, (0.0, 0.0))) for role in last}
+    samples = int(plant["samples"])
+    return {"late": int(plant["late_samples"]), "samples": samples, "p99_ms": 1e3 * float(plant["latency_p99"]),
+            "rig_ms": 1e3 * sum(v for role, v in spent.items() if role != "live") / samples,
+            "live_ms": 1e3 * spent.get("live", 0.0) / samples}
 
 
 def line(label: str, r: dict, load: float | None = None) -> str:
     share = 100.0 * r["late"] / max(1, r["samples"])
     tail = "" if load is None else f"  (load {load:.2f})"
     return (f"  {label:<24} late {r['late']:>5} of {r['samples']:>7} ({share:6.3f} %), "
-            f"sensor-to-thrust p99 {r['p99_ms']:7.3f} ms{tail}")
+            f"sensor-to-thrust p99 {r['p99_ms']:7.3f} ms, CPU per sample: rig {r['rig_ms']:.3f} ms, "
+            f"bridge {r['live_ms']:.3f} ms{tail}")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -166,7 +179,10 @@ def main(argv: list[str] | None = None) -> None:
         print("totals:")
         for label, rs in results.items():
             print(line(label, {"late": sum(r["late"] for r in rs), "samples": sum(r["samples"] for r in rs),
-                               "p99_ms": max(r["p99_ms"] for r in rs)}))
+                               "p99_ms": max(r["p99_ms"] for r in rs),
+                               "rig_ms": statistics.median(r["rig_ms"] for r in rs),
+                               "live_ms": statistics.median(r["live_ms"] for r in rs)}))
+        print("(totals: late samples summed, p99 the largest, CPU per sample the median of the runs)")
         print(f"load average at the end {os.getloadavg()[0]:.2f} (other work on the machine counts in every case)")
 
 
