@@ -145,10 +145,11 @@ bench-hil: $(STAMP)
 bench-modbus: $(STAMP)
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(BIN)/python bench/modbus.py --baseline --out $(RESULTS)/modbus $(MODBUS_ARGS)
 
-# realtime late samples at 100 Hz and 1 kHz composed without and with riser-live and a Foxglove client (~8 min)
+# realtime late samples and the rig's CPU per sample at 100 Hz and 1 kHz composed, without and with riser-live
+# and a Foxglove client (~10 min)
 bench-live: $(STAMP) $(JS_DEPS)
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(BIN)/python bench/realtime.py --seconds 30 --repeats 2 \
-		--variants base live client composed1k client1k layout1k
+		--variants base live client composed1k live1k client1k layout1k
 
 # CPU per control sample of every process, per configuration (three-process, composed, Modbus; 100 Hz and 1 kHz;
 # recorder off and on), start-up excluded; about 10 min. CPU_ARGS="--quick" for a short one, "--check" against

@@ -260,7 +260,7 @@ MUTANTS = (
            'scheduling = str(self.declare_parameter("scheduling", "idle").value)',
            'scheduling = str(self.declare_parameter("scheduling", "normal").value)',
            "riser-live runs in the ordinary CPU class by default and competes with the rig's nodes",
-           ("tests/graph/test_live.py::test_a_stalled_then_vanished_client_does_not_disturb_the_rig",)),
+           ("tests/graph/test_live.py::test_the_bridge_runs_every_thread_on_sched_idle_by_default",)),
     Mutant("idle_main_thread_only", "pacing", "riser_plant/riser_plant/bringup/rt_tuning.py",
            'tids = [int(t) for t in os.listdir("/proc/self/task")]', "tids = [0]",
            "SCHED_IDLE set for the calling thread only: the threads already running (DDS's) stay ordinary",

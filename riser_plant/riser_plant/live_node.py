@@ -15,8 +15,9 @@ is the plant's simulation time, read from /riser/plant/state (the output rate) w
 from /clock (every sample); the run's parameter file is served read-only (Foxglove's Parameters panel shows
 it; a set is refused).
 
-It must never disturb the rig. Its threads run in the lowest CPU class (SCHED_IDLE; `scheduling:=normal` for the
-ordinary one): on a machine the rig keeps busy the bridge waits, and loses frames, rather than delaying a node.
+It must never disturb the rig. Once it listens, its threads run in the lowest CPU class (SCHED_IDLE;
+`scheduling:=normal` keeps the ordinary one): on a machine the rig keeps busy the bridge waits, and loses frames,
+rather than delaying a node.
 The subscription callback does three cheap things and returns: decimate (at most `max_rate_hz` messages a
 second per topic, `rates` overrides per topic, 0 = all), skip topics no client subscribes to, and append to a
 bounded per-topic queue (full: the oldest frame is dropped and counted).
@@ -224,9 +225,6 @@ def make_node():
             except (ValueError, OSError) as exc:
                 self.get_logger().fatal(str(exc))
                 raise SystemExit(2) from exc
-            if scheduling == "idle":
-                idle_scheduling()  # before the server's threads start: they inherit it
-            self.scheduling = scheduling_of(0)[0]
             self.refused_sets = 0
             self.subscriptions_open = 0
             self.bridge = LiveBridge()
@@ -249,6 +247,11 @@ def make_node():
             self.discover()
             self.create_timer(period, self.discover)
             self.create_timer(0.2, self.follow_clients)
+            # started in the ordinary class (riser-hil waits for the bridge to listen, on a busy machine too);
+            # from here on every thread, and every thread they start, in the one chosen
+            if scheduling == "idle":
+                idle_scheduling()
+            self.scheduling = scheduling_of(0)[0]
             print(f"{READY} ws://{self.host}:{self.server.port}", flush=True)
 
         def rate_of(self, topic: str) -> float:
@@ -362,6 +365,9 @@ def add_live_args(parser: argparse.ArgumentParser) -> None:
                              "0: any free port; docs/live_view.md)")
     parser.add_argument("--live-host", default=DEFAULT_HOST, metavar="HOST",
                         help=f"address --live binds to (default {DEFAULT_HOST}; 0.0.0.0: every interface)")
+    parser.add_argument("--live-scheduling", choices=SCHEDULING, default=SCHEDULING[0],
+                        help="CPU class of the --live bridge: idle (default; SCHED_IDLE: only CPU time the rig's "
+                             "nodes do not want, so a busy machine costs frames, never samples) or normal")
 
 
 def layout_topics(layout: dict) -> set[str]:
@@ -420,7 +426,8 @@ def start_live(args: argparse.Namespace, log_dir: Path, env: dict, param_file: P
         return None
     log = Path(log_dir) / "live.log"
     cmd = [sys.executable, "-m", "riser_plant.live_node", "--ros-args", "-p", f"port:={int(args.live)}",
-           "-p", f"host:={args.live_host}", "-p", f"params_file:={param_file}"]
+           "-p", f"host:={args.live_host}", "-p", f"params_file:={param_file}",
+           "-p", f"scheduling:={getattr(args, 'live_scheduling', SCHEDULING[0])}"]
     with open(log, "w") as fh:
         proc = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env)
     live = LiveProcess(proc, log)

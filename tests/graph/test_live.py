@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import shutil
 import subprocess
 import sys
@@ -86,7 +87,8 @@ def live_run(tmp_path_factory):
     node_env = {**env, "NODE_PATH": str(modules)}
     with open(tmp / "hil.err", "w") as err:
         hil = subprocess.Popen([str(VENV_BIN / "riser-hil"), "--mode", "realtime", "--duration", str(DURATION),
-                                "--out", str(out), "--no-figures", "--record", str(out / "bag"), "--live", "0"],
+                                "--out", str(out), "--no-figures", "--record", str(out / "bag"), "--live", "0",
+                                "--live-scheduling", "normal"],
                                cwd=tmp, env=env, stdout=subprocess.DEVNULL, stderr=err, stdin=subprocess.DEVNULL)
     stalled = None
     try:
@@ -215,10 +217,34 @@ def test_a_stalled_then_vanished_client_does_not_disturb_the_rig(live_run):
     assert len(reports) >= 3, "the bridge's /diagnostics reports are missing from the recorded run"
     last = {kv.key: kv.value for kv in reports[-1].values}
     assert int(last["forwarded"]) > 0 and int(last["decimated"]) > 0 and "dropped" in last  # 100 Hz topics, 50 Hz cap
-    assert last["scheduling"] == "SCHED_IDLE", last  # the lowest CPU class, read back from the kernel
+    # --live-scheduling normal reached the bridge (read back from the kernel): the suite's other tests keep both
+    # cores busy, and a bridge on SCHED_IDLE would then forward next to nothing in the client's five seconds
+    assert last["scheduling"] == "SCHED_OTHER", last
     # both clients gone: the bridge holds a ROS subscription for /clock only (a topic nobody watches costs nothing)
     assert int(last["client_subscriptions"]) == 0 and int(last["ros_subscriptions"]) == 1, last
     assert max(int(dict((kv.key, kv.value) for kv in r.values)["ros_subscriptions"]) for r in reports) > 10
+
+
+def test_the_bridge_runs_every_thread_on_sched_idle_by_default(tmp_path):
+    """riser-live with its defaults, beside no graph: once it listens, every thread of the process (rclpy's, the
+    DDS participant's, the WebSocket server's, the sender) is in the lowest CPU class."""
+    log = tmp_path / "live.log"
+    with open(log, "w") as fh:
+        live = subprocess.Popen([sys.executable, "-m", "riser_plant.live_node", "--ros-args", "-p", "port:=0"],
+                                env=ros_env(206, tmp_path), stdout=fh, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    try:
+        wait_for_url(log, live, timeout=120.0)
+        policies = {}
+        for tid in os.listdir(f"/proc/{live.pid}/task"):
+            try:
+                policies[tid] = os.sched_getscheduler(int(tid))
+            except ProcessLookupError:  # a thread that ended meanwhile
+                pass
+        assert len(policies) > 4 and set(policies.values()) == {os.SCHED_IDLE}, policies
+    finally:  # killed: on a machine the suite keeps busy a process on SCHED_IDLE may take long to end by itself
+        if live.poll() is None:
+            live.kill()
+            live.wait(timeout=10)
 
 
 def test_small_pieces():
