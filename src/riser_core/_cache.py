@@ -83,5 +83,38 @@ def _import_numba() -> None:
             del sys.modules["coverage"]
 
 
+def _skip_scipy_at_registry_load() -> None:
+    """Spare every process that loads a kernel the import of all of scipy.linalg (~85 modules, 0.29 s of CPU).
+
+    The first compile or cache load of a process loads numba's implementation registries
+    (CPUContext.load_additional_registries), which imports numba.np.arraymath, whose module level asks whether
+    scipy's BLAS bindings are importable (`_HAVE_BLAS`, from `import scipy.linalg.cython_blas`: all of
+    scipy.linalg). That answer decides one thing, how np.convolve and np.correlate compile (BLAS or a plain
+    loop); no kernel of this package calls either (tests/core/test_kernel_runs.py checks). So the registries are
+    loaded with scipy.linalg.cython_blas hidden, unless scipy.linalg is imported already (then the check costs
+    nothing and keeps its real answer). np.dot, `@` and np.linalg in a kernel are unaffected: numba imports
+    scipy's BLAS when it compiles such a call, not hidden then. The numba version is pinned in the lock."""
+    from numba.core import cpu
+
+    load = cpu.CPUContext.load_additional_registries
+    if getattr(load, "_riser_wrapped", False):
+        return
+
+    def load_additional_registries(self) -> None:
+        name = "scipy.linalg.cython_blas"
+        if "scipy.linalg" in sys.modules or name in sys.modules:
+            return load(self)
+        sys.modules[name] = None  # type: ignore[assignment]  # `import scipy.linalg.cython_blas` raises ImportError
+        try:
+            return load(self)
+        finally:
+            if sys.modules.get(name, 0) is None:
+                del sys.modules[name]
+
+    load_additional_registries._riser_wrapped = True  # type: ignore[attr-defined]
+    cpu.CPUContext.load_additional_registries = load_additional_registries  # type: ignore[method-assign]
+
+
 _import_numba()
 _install()
+_skip_scipy_at_registry_load()
