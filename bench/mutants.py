@@ -265,6 +265,10 @@ MUTANTS = (
            'tids = [int(t) for t in os.listdir("/proc/self/task")]', "tids = [0]",
            "SCHED_IDLE set for the calling thread only: the threads already running (DDS's) stay ordinary",
            ("tests/graph/test_realtime_tuning.py::test_idle_scheduling_puts_every_thread_of_the_process_on_sched_idle_and_new_threads_inherit_it",)),
+    Mutant("scipy_at_registry_load", "message", "src/riser_core/_cache.py",
+           "_install()\n_skip_scipy_at_registry_load()", "_install()",
+           "numba's registries load with scipy's BLAS check: every process that loads a kernel imports scipy.linalg",
+           ("tests/core/test_numba_import.py::test_a_process_that_loads_a_kernel_does_not_import_scipy_linalg_and_a_kernel_can_still_use_blas",)),
     # ---- multi-host ----
     Mutant("external_node_started_anyway", "multihost", SUPERVISOR, "        if name in external:  # started by the user",
            "        if name in ():  # started by the user", "riser-hil --external plant starts its own plant as well",

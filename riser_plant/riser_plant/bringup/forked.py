@@ -1,9 +1,9 @@
 """Node processes forked from a warmed launcher: the imports and the numba kernels loaded once per run, not once
 per node.
 
-A node started as `python -m <module>` spends about 1.3 s of CPU before its first sample: ~0.65 s importing
-(rclpy, numpy, numba, the core) and ~0.7 s loading its kernels (numba's type registry, scipy's BLAS bindings,
-each dispatcher from the on-disk cache). riser-hil starts three of them per run, on machines that may have two
+A node started as `python -m <module>` spends about 1.0 s of CPU before its first sample: ~0.65 s importing
+(rclpy, numpy, numba, the core) and ~0.4 s loading its kernels (numba's type registry, each dispatcher from
+the on-disk cache). riser-hil starts three of them per run, on machines that may have two
 cores. A child forked from a launcher that has done this work once (`warm`) starts its node in a fraction of
 that: the same module's `main` with the same command line, in a process of its own (its own PID, log file,
 signals, exit status, and the node name as its process name: `ps -o comm`, top).

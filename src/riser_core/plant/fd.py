@@ -139,8 +139,8 @@ def natural_frequencies(riser: Riser, grid: Grid, count: int = 5) -> np.ndarray:
 def omega_max(riser: Riser, grid: Grid) -> float:
     """Largest angular frequency of the discrete model [rad/s]: numpy's symmetric eigensolver on the dense
     M^-1/2 K M^-1/2. Every scenario checks its stability when it is built, riser-hil's too, which loads no
-    kernel and so needs no scipy (scipy.linalg costs a process 0.3 s of CPU; a process that loads a numba
-    kernel imports it anyway, through numba's BLAS check)."""
+    kernel and so needs no scipy (scipy.linalg costs a process 0.3 s of CPU; riser_core._cache keeps numba's
+    BLAS check from importing it in a process that loads a kernel)."""
     bands = _stiffness_bands(riser, grid)
     N = grid.N
     dense = np.diag(bands[0])
