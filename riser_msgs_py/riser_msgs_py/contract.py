@@ -64,8 +64,8 @@ ESTIMATE_PROFILE = "/riser/estimate/profile"  # nav_msgs/Path like PROFILE: the 
 # and units are the core's names tables, listed in monitoring.py (which needs riser_core; this module does not).
 PLANT_STATE = "/riser/plant/state"  # sensor_msgs/JointState: monitoring.PLANT_STATE_FIELDS
 CONTROLLER_STATE = "/riser/controller/state"  # sensor_msgs/JointState: monitoring.CONTROLLER_STATE_FIELDS
-PLANT_METRICS = "/riser/plant/metrics"  # sensor_msgs/JointState: monitoring.METRIC_FIELDS (latched, at the end
-#                                         of a run and at every output period)
+PLANT_METRICS = "/riser/plant/metrics"  # sensor_msgs/JointState: monitoring.METRIC_FIELDS (at every output period
+#                                         and at the end of a run; the newest is latched: QOS_LATCHED)
 FAULTS = "/riser/faults"  # sensor_msgs/JointState, published by plant (sensor faults) and backlash_actuator (thruster
 #                           faults) at start, at every fault's onset and end, and at the end of the run: name = each
 #                           fault of the faults file ("f<i>: <target> <type> ..."), position = 1 active / 0 not,
@@ -114,7 +114,11 @@ QOS_COMMAND_IN = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliabi
 # whose subscription is matched late (DDS discovery is not symmetric) still receives the first rows.
 QOS_MONITOR = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-# The final metrics are latched so that a late subscriber still gets them.
+# A subscriber that wants only the newest metrics (the final ones, once a run has ended) reads with this:
+# transient-local, so a late one still gets them from the publisher's history, and depth 1, so it gets only the
+# newest. The metrics' publisher offers QOS_MONITOR (TOPICS): with a history of 1, a reliable reader that fell
+# behind (a recorder on a loaded machine whose shared-memory port queue overflowed) could not be repaired and
+# lost metrics (a suite run: 19 of 21 in a composed run's bag).
 QOS_LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # /clock: reliable, volatile (a node that starts late takes the time from the next message, not a backlog), and
@@ -144,7 +148,7 @@ TOPICS = {
     ESTIMATE_PROFILE: TopicSpec(ESTIMATE_PROFILE, "nav_msgs/msg/Path", QOS_MONITOR),
     PLANT_STATE: TopicSpec(PLANT_STATE, "sensor_msgs/msg/JointState", QOS_MONITOR),
     CONTROLLER_STATE: TopicSpec(CONTROLLER_STATE, "sensor_msgs/msg/JointState", QOS_MONITOR),
-    PLANT_METRICS: TopicSpec(PLANT_METRICS, "sensor_msgs/msg/JointState", QOS_LATCHED),
+    PLANT_METRICS: TopicSpec(PLANT_METRICS, "sensor_msgs/msg/JointState", QOS_MONITOR),
     FAULTS: TopicSpec(FAULTS, "sensor_msgs/msg/JointState", QOS_MONITOR),
     # node health, 1 Hz wall time per node (riser_msgs_py.diagnostics; the ROS convention's topic)
     DIAGNOSTICS: TopicSpec(DIAGNOSTICS, DIAGNOSTICS_TYPE, QOS_DIAGNOSTICS),

@@ -90,7 +90,7 @@ class PlantNode(Node):
         self.pub_clock = wire.fast_publisher(self.create_publisher(Clock, c.CLOCK, c.QOS_CLOCK))
         self.pub_profile = wire.fast_publisher(self.create_publisher(Path, c.PROFILE, c.QOS_MONITOR))
         self.pub_state = self.create_publisher(JointState, c.PLANT_STATE, c.QOS_MONITOR)
-        self.pub_metrics = self.create_publisher(JointState, c.PLANT_METRICS, c.QOS_LATCHED)
+        self.pub_metrics = self.create_publisher(JointState, c.PLANT_METRICS, c.TOPICS[c.PLANT_METRICS].qos)
         wire.subscribe(self, WrenchStamped, c.THRUST, self.on_thrust, c.QOS_CONTROL)
         self.msg_clock = cv.clock_msg(0)
         self.msg_profile = cv.profile_msg(self.plant.grid.s, self.plant.p, self.plant.riser.w, 0)

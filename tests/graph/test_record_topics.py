@@ -119,12 +119,16 @@ def test_a_recorder_stopped_while_900_clocks_go_out_still_records_every_one(tmp_
     """/clock's publisher keeps the last 1000 samples for a reliable reader that falls behind, as the control
     topics' publishers do (contract.QOS_CLOCK): a recorder that does not run while 900 /clock messages go out
     (SIGSTOP: a stall of a loaded machine, here made on purpose) still records every one. With a history of 10
-    the shared-memory queue of the recorder's port (~500 messages) overflows and 336 of these 920 were lost."""
+    the shared-memory queue of the recorder's port (~500 messages) overflows and 336 of these 920 were lost.
+    The plant's metrics, one per 20 /clock here (its output period at 1 kHz is 50 samples), go through the same
+    port: their publisher's history (the contract's, 200) repairs them too; with a history of 1 a stalled
+    recorder kept only the newest of those published while it was stopped."""
     import os
     import signal
 
     from rclpy.duration import Duration
     from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
 
     from rosutil import new_domain
     from riser_msgs_py import contract as c
@@ -136,25 +140,38 @@ def test_a_recorder_stopped_while_900_clocks_go_out_still_records_every_one(tmp_
     bag_path = tmp_path / "bag"
     with ros_node(domain, tmp_path, name="clock_source") as (node, spin):
         pub = node.create_publisher(Clock, c.CLOCK, c.QOS_CLOCK)
-        rec = start(recorder_command(bag_path, topics=[c.CLOCK]), env, tmp_path / "record.log")
+        mpub = node.create_publisher(JointState, c.PLANT_METRICS, c.TOPICS[c.PLANT_METRICS].qos)
+        rec = start(recorder_command(bag_path, topics=[c.CLOCK, c.PLANT_METRICS]), env, tmp_path / "record.log")
+
+        def publish(ns: int) -> None:
+            pub.publish(cv.clock_msg(ns))
+            if ns % 20_000_000 == 0:
+                mpub.publish(cv.joint_state(("t",), (ns / 1e9,), ns))
+
         try:
             wait_for_text(tmp_path / "record.log", "recorder: ready", rec, timeout=60)
-            assert spin(30, lambda: pub.get_subscription_count() > 0), "the recorder never subscribed to /clock"
+            assert spin(30, lambda: pub.get_subscription_count() > 0 and mpub.get_subscription_count() > 0), \
+                "the recorder never subscribed to /clock and the metrics"
             stamps = [k * 1_000_000 for k in range(1, 921)]
             for ns in stamps[:10]:
-                pub.publish(cv.clock_msg(ns))
+                publish(ns)
             assert pub.wait_for_all_acked(Duration(seconds=30)), "the recorder did not take the first /clock messages"
             os.kill(rec.pid, signal.SIGSTOP)
             try:
                 for ns in stamps[10:910]:
-                    pub.publish(cv.clock_msg(ns))
+                    publish(ns)
             finally:
                 os.kill(rec.pid, signal.SIGCONT)
             for ns in stamps[910:]:
-                pub.publish(cv.clock_msg(ns))
+                publish(ns)
             assert pub.wait_for_all_acked(Duration(seconds=30)), "the recorder did not catch up with /clock"
+            assert mpub.wait_for_all_acked(Duration(seconds=30)), "the recorder did not catch up with the metrics"
         finally:
             code = stop(rec, grace=30)
     assert code == 0, (tmp_path / "record.log").read_text()
-    got = [cv.stamp_ns(m.clock) for _, m in rosbag2.open_bag(bag_path).decoded(c.CLOCK)]
+    bag = rosbag2.open_bag(bag_path)
+    got = [cv.stamp_ns(m.clock) for _, m in bag.decoded(c.CLOCK)]
     assert got == stamps, f"{len(stamps) - len(set(got))} of {len(stamps)} /clock messages missing from the bag"
+    metrics = [ns for ns in stamps if ns % 20_000_000 == 0]
+    got = [rosbag2.stamp_ns(m) for _, m in bag.decoded(c.PLANT_METRICS)]
+    assert got == metrics, f"{len(metrics) - len(set(got))} of {len(metrics)} metrics missing from the bag"
