@@ -210,7 +210,9 @@ def test_actuator_watchdog_and_lifecycle(tmp_path, ros_ctx):
     from riser_msgs_py.node_utils import make_executor
 
     env, context = ros_ctx
-    timeout = 0.5
+    # long against the stalls of a loaded 2-core machine (seen: most of a second): a stall of the actuator or of
+    # this probe longer than the timeout while commands flow is silence to the watchdog, and its zero is right
+    timeout = 2.0
     timeout_ns = int(timeout * 1e9)
     pfile = tmp_path / "params.yaml"
     # this probe is the command source: arbitration off ("" = any publisher; test_arbitration.py tests it)
@@ -260,15 +262,18 @@ def test_actuator_watchdog_and_lifecycle(tmp_path, ros_ctx):
         command(3, 6.0e6)
         assert command(2, 9.0e6) == (2_000_000, 3.0e6)  # answered with the thrust in force, 9e6 not applied
         expected.append((2_000_000, 3.0e6))
-        # back to back, each command after the previous answer, for 3 watchdog periods of the test's clock (the
-        # stimulus has to outlast the timeout; nothing is asserted on time): a watchdog firing while commands
-        # flow would put a clock-stamped zero among the answers, and reset the play
+        # one command about every 10 ms, each after the previous answer, for 3 watchdog periods of the test's
+        # clock (the stimulus has to outlast the timeout; nothing is asserted on time): a watchdog firing while
+        # commands flow would put a clock-stamped zero among the answers, and reset the play
         ms, stop_at = 3, time.monotonic() + 3 * timeout
         while time.monotonic() < stop_at or ms < 50:
             ms += 1
             gamma = 6.0e6 + 4.0e6 * np.sin(0.05 * ms)  # moves the play both ways
             expected.append((ms * 1_000_000, model.update(gamma)))
             command(ms, gamma)
+            pace = time.monotonic() + 0.01  # the stimulus's rate (events are processed meanwhile), not a wait
+            while time.monotonic() < pace:
+                ex.spin_once(timeout_sec=max(0.0, pace - time.monotonic()))
         ms += 1
         expected.append((ms * 1_000_000, model.update(1.0e7)))  # ends at 7e6, far from the zero a reset gives
         end = thrust.index(command(ms, 1.0e7))
@@ -300,7 +305,7 @@ def test_actuator_watchdog_and_lifecycle(tmp_path, ros_ctx):
         ex.shutdown()
         node.destroy_node()
     log = (tmp_path / "act.log").read_text()
-    assert "watchdog: no command for 0.5 s, zero thrust" in log and "commands resumed" in log
+    assert f"watchdog: no command for {timeout:g} s, zero thrust" in log and "commands resumed" in log
 
 
 def _simulated(progress: Path) -> float:
