@@ -60,6 +60,7 @@ MT, SEAM_PY = "riser_plant/riser_plant/drivers/modbus/thruster.py", "riser_plant
 SEAM = "tests/conformance/test_seam.py::"
 PLANT_NODE = "riser_plant/riser_plant/plant_node.py"
 RT_PACING = "tests/graph/test_ros_graph.py::test_realtime_closes_its_samples_on_time_at_rtf_1"
+STALLED_RECORDER = "tests/graph/test_record_topics.py::test_a_recorder_stopped_while_900_clocks_go_out_still_records_every_one"
 F = "src/riser_core/faults.py"
 CK, DG = "src/riser_core/control/checkpoint.py", "riser_msgs_py/riser_msgs_py/diagnostics.py"
 SUPERVISOR = "riser_plant/riser_plant/bringup/supervisor.py"
@@ -251,7 +252,7 @@ MUTANTS = (
            "QOS_CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,",
            "QOS_CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,",
            "/clock's publisher keeps 10 samples: a recorder that lags by more than its port's queue loses /clock",
-           ("tests/graph/test_record_topics.py::test_a_recorder_stopped_while_900_clocks_go_out_still_records_every_one",)),
+           (STALLED_RECORDER,)),
     Mutant("watchdog_not_fed", "seam", SEAM_PY,
            "        self._last_command_wall = time.monotonic()\n        if self._tripped:",
            "        if self._tripped:",
@@ -261,7 +262,7 @@ MUTANTS = (
            'PLANT_METRICS: TopicSpec(PLANT_METRICS, "sensor_msgs/msg/JointState", QOS_MONITOR),',
            'PLANT_METRICS: TopicSpec(PLANT_METRICS, "sensor_msgs/msg/JointState", QOS_LATCHED),',
            "the metrics' publisher keeps 1 sample: a recorder that lags behind loses metrics",
-           ("tests/graph/test_record_topics.py::test_a_recorder_stopped_while_900_clocks_go_out_still_records_every_one",)),
+           (STALLED_RECORDER,)),
     Mutant("clock_every_floored", "pacing", PLANT_NODE,
            "max(1, int(round(clock_period / self.period)))", "max(1, int(clock_period / self.period))",
            "hil.clock_period / control.period truncated, not rounded (0.037 / 0.01: /clock every 3rd sample, not 4th)",

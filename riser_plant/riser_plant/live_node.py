@@ -427,7 +427,7 @@ def start_live(args: argparse.Namespace, log_dir: Path, env: dict, param_file: P
     log = Path(log_dir) / "live.log"
     cmd = [sys.executable, "-m", "riser_plant.live_node", "--ros-args", "-p", f"port:={int(args.live)}",
            "-p", f"host:={args.live_host}", "-p", f"params_file:={param_file}",
-           "-p", f"scheduling:={getattr(args, 'live_scheduling', SCHEDULING[0])}"]
+           "-p", f"scheduling:={args.live_scheduling}"]
     with open(log, "w") as fh:
         proc = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env)
     live = LiveProcess(proc, log)

@@ -90,7 +90,7 @@ def _skip_scipy_at_registry_load() -> None:
     (CPUContext.load_additional_registries), which imports numba.np.arraymath, whose module level asks whether
     scipy's BLAS bindings are importable (`_HAVE_BLAS`, from `import scipy.linalg.cython_blas`: all of
     scipy.linalg). That answer decides one thing, how np.convolve and np.correlate compile (BLAS or a plain
-    loop); no kernel of this package calls either (tests/core/test_kernel_runs.py checks). So the registries are
+    loop); no kernel of this package calls either (tests/core/test_numba_import.py checks). So the registries are
     loaded with scipy.linalg.cython_blas hidden, unless scipy.linalg is imported already (then the check costs
     nothing and keeps its real answer). np.dot, `@` and np.linalg in a kernel are unaffected: numba imports
     scipy's BLAS when it compiles such a call, not hidden then. The numba version is pinned in the lock."""

@@ -52,7 +52,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "by the wall clock")
     p.add_argument("--rtf", type=float, help="realtime mode: real-time factor (simulated s per wall s)")
     p.add_argument("--record", type=Path, metavar="BAG", help="also record the run into a rosbag2 (MCAP) folder")
-    add_live_args(p)  # --live [PORT], --live-host: the Foxglove bridge (live_node.py)
+    add_live_args(p)  # --live [PORT], --live-host, --live-scheduling: the Foxglove bridge (live_node.py)
     p.add_argument("--timeout", type=float, default=0.0, help="give up after this many wall seconds (0: automatic)")
     p.add_argument("--rt-priority", type=int, default=0, metavar="N",
                    help="run plant, actuator and controller with SCHED_FIFO priority N (1-99; needs CAP_SYS_NICE)")

@@ -74,7 +74,7 @@ def idle_scheduling() -> int:
     """Put every thread of this process on SCHED_IDLE (the lowest class: it runs only on CPU time no ordinary or
     real-time thread wants; no privilege needed); threads started later inherit it from the one that starts them.
     For a process that watches the rig and must never take CPU from its control loop (riser-live). Returns the
-    number of threads changed."""
+    number of threads it found (a thread that ended meanwhile included)."""
     tids = [int(t) for t in os.listdir("/proc/self/task")]
     for tid in tids:
         try:
