@@ -264,3 +264,26 @@ def test_the_bag_reader_reads_the_pristine_bag(pristine):
 
 def test_riser_errors_are_one_documented_type():
     assert issubclass(rosbag2.BagError, RiserError) and issubclass(FaultError, ConfigError)
+
+
+def test_riser_hil_monitor_ignores_metrics_that_are_not_the_plants_and_warns_once(tmp_path):
+    """A message on /riser/plant/metrics without the plant's fields (another publisher in the run's ROS domain)
+    is warned about once and never taken: before, riser-hil's monitor took it and its done-check died with
+    KeyError 'done'; the plant's own metrics are still taken after it."""
+    from bag_helpers import ros_node
+    from rosutil import new_domain
+    from riser_msgs_py import convert as cv
+    from riser_msgs_py.monitoring import METRIC_FIELDS
+    from riser_plant.bringup.monitor import Monitor
+
+    warnings: list[str] = []
+    with ros_node(new_domain(), tmp_path, name="monitor_probe") as (node, _):
+        mon = Monitor(node)
+        node.get_logger().warn = warnings.append  # the monitor's warnings, as it logs them
+        for ns in (1_000_000, 2_000_000):
+            mon.on_metrics(cv.joint_state(("t",), (ns / 1e9,), ns))
+        assert mon.rows.metrics is None and not mon.done and mon.foreign_metrics == 2
+        assert len(warnings) == 1 and "done" in warnings[0] and "not the plant's" in warnings[0], warnings
+        values = [0.5 if f == "t" else 1.0 for f in METRIC_FIELDS]
+        mon.on_metrics(cv.joint_state(METRIC_FIELDS, values, 500_000_000))
+        assert mon.rows.metrics is not None and mon.rows.metrics["t"] == 0.5 and mon.rows.metrics["done"] == 1.0

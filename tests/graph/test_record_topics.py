@@ -122,12 +122,14 @@ def test_a_recorder_stopped_while_900_clocks_go_out_still_records_every_one(tmp_
     the shared-memory queue of the recorder's port (~500 messages) overflows and 336 of these 920 were lost.
     The plant's metrics, one per 20 /clock here (its output period at 1 kHz is 50 samples), go through the same
     port: their publisher's history (the contract's, 200) repairs them too; with a history of 1 a stalled
-    recorder kept only the newest of those published while it was stopped."""
+    recorder kept only the newest of those published while it was stopped. A sample the middleware hands the
+    recorder twice is a byte-identical copy (a repeat, not a loss: checked to be no more than that)."""
     import os
     import signal
 
     from rclpy.duration import Duration
     from rosgraph_msgs.msg import Clock
+    from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import JointState
 
     from rosutil import new_domain
@@ -164,14 +166,30 @@ def test_a_recorder_stopped_while_900_clocks_go_out_still_records_every_one(tmp_
                 os.kill(rec.pid, signal.SIGCONT)
             for ns in stamps[910:]:
                 publish(ns)
-            assert pub.wait_for_all_acked(Duration(seconds=30)), "the recorder did not catch up with /clock"
-            assert mpub.wait_for_all_acked(Duration(seconds=30)), "the recorder did not catch up with the metrics"
+            # generous bounds (the repair of a reliable reader runs on the writer's heartbeats: a loaded machine
+            # takes seconds); whether they held is asserted after the bag is closed, with what the bag holds
+            caught_up = {c.CLOCK: pub.wait_for_all_acked(Duration(seconds=60)),
+                         c.PLANT_METRICS: mpub.wait_for_all_acked(Duration(seconds=30))}
         finally:
             code = stop(rec, grace=30)
-    assert code == 0, (tmp_path / "record.log").read_text()
-    bag = rosbag2.open_bag(bag_path)
-    got = [cv.stamp_ns(m.clock) for _, m in bag.decoded(c.CLOCK)]
-    assert got == stamps, f"{len(stamps) - len(set(got))} of {len(stamps)} /clock messages missing from the bag"
-    metrics = [ns for ns in stamps if ns % 20_000_000 == 0]
-    got = [rosbag2.stamp_ns(m) for _, m in bag.decoded(c.PLANT_METRICS)]
-    assert got == metrics, f"{len(metrics) - len(set(got))} of {len(metrics)} metrics missing from the bag"
+    log = (tmp_path / "record.log").read_text()
+    assert code == 0, log
+    sent = {c.CLOCK: stamps, c.PLANT_METRICS: [ns for ns in stamps if ns % 20_000_000 == 0]}
+    stamp_of = {c.CLOCK: lambda data: cv.stamp_ns(deserialize_message(data, Clock).clock),
+                c.PLANT_METRICS: lambda data: rosbag2.stamp_ns(deserialize_message(data, JointState))}
+    got: dict[str, list[tuple[int, bytes]]] = {}
+    for topic, _, data in rosbag2.open_bag(bag_path).messages([c.CLOCK, c.PLANT_METRICS]):
+        got.setdefault(topic, []).append((stamp_of[topic](data), data))
+    for topic, want in sent.items():
+        rows = got.get(topic, [])
+        first: dict[int, bytes] = {}
+        for ns, data in rows:
+            first.setdefault(ns, data)
+            # a reliable reader may be handed a sample a second time (seen with Fast DDS after such a stall: the
+            # metrics' samples once at the resume and again with the repair): only ever a byte-identical copy
+            assert data == first[ns], f"{topic}: two different messages stamped {ns} ns"
+        missing = [ns for ns in want if ns not in first]
+        assert not missing and list(first) == want, \
+            (f"{topic}: {len(missing)} of {len(want)} missing from the bag (first missing: {missing[:5]}), "
+             f"{len(rows)} messages in it; acknowledged by the recorder: {caught_up[topic]}\n{log}")
+        assert caught_up[topic], f"{topic}: the bag is complete but the writer saw no acknowledgement of it\n{log}"

@@ -27,6 +27,7 @@ class Monitor:
         self.gated = [node.create_subscription(JointState, c.CONTROLLER_STATE, self.on_ctrl, c.QOS_MONITOR),
                       wire.subscribe(node, PathMsg, c.PROFILE, self.on_profile, c.QOS_MONITOR),  # struct-decoded
                       node.create_subscription(JointState, c.PLANT_METRICS, self.on_metrics, c.QOS_LATCHED)]
+        self.foreign_metrics = 0  # messages on the metrics topic that are not the plant's (on_metrics)
         self.faults: dict[str, float] = {}  # /riser/faults: fault name -> samples applied (latest report)
         node.create_subscription(JointState, c.FAULTS, self.on_faults, c.QOS_MONITOR)
         wire.subscribe(node, PathMsg, c.ESTIMATE_PROFILE, self.on_estimate, c.QOS_MONITOR)  # estimator: kalman
@@ -79,7 +80,19 @@ class Monitor:
             self.faults[name] = max(self.faults.get(name, 0.0), float(count))
 
     def on_metrics(self, msg) -> None:
-        self.rows.add_metrics(self.cv.read_joint_state(msg))
+        """The plant's metrics; a message on the topic without every field of monitoring.METRIC_FIELDS is not
+        the plant's (another publisher in the run's ROS domain): warned about once, counted, never taken."""
+        from riser_msgs_py.monitoring import METRIC_FIELDS
+
+        m = self.cv.read_joint_state(msg)
+        if missing := [f for f in METRIC_FIELDS if f not in m]:
+            if not self.foreign_metrics:
+                self.node.get_logger().warn(
+                    f"{self.c.PLANT_METRICS}: ignored a message without {', '.join(missing)}: not the plant's "
+                    f"metrics (another publisher in ROS domain {self.node.context.get_domain_id()}?)")
+            self.foreign_metrics += 1
+            return
+        self.rows.add_metrics(m)
 
     @property
     def done(self) -> bool:
