@@ -61,7 +61,7 @@ SEAM = "tests/conformance/test_seam.py::"
 PLANT_NODE = "riser_plant/riser_plant/plant_node.py"
 RT_PACING = "tests/graph/test_ros_graph.py::test_realtime_closes_its_samples_on_time_at_rtf_1"
 STALLED_RECORDER = "tests/graph/test_record_topics.py::test_a_recorder_stopped_while_900_clocks_go_out_still_records_every_one"
-F = "src/riser_core/faults.py"
+F, FK = "src/riser_core/faults.py", "src/riser_core/fault_kernels.py"
 CK, DG = "src/riser_core/control/checkpoint.py", "riser_msgs_py/riser_msgs_py/diagnostics.py"
 SUPERVISOR = "riser_plant/riser_plant/bringup/supervisor.py"
 REC = "riser_plant/riser_plant/bagtools/recorder_node.py"
@@ -161,11 +161,11 @@ MUTANTS = (
     Mutant("design_omega1_sign", "design", DS, "+ psi * rho / 2.0  # (45)", "- psi * rho / 2.0  # (45)",
            "(45): sign of psi rho/2 in omega1 flipped"),
     # ---- fault injection ----
-    Mutant("fault_bias_sign", "faults", F, "w[tgt] = w[tgt] + par\n", "w[tgt] = w[tgt] - par\n",
+    Mutant("fault_bias_sign", "faults", FK, "w[tgt] = w[tgt] + par\n", "w[tgt] = w[tgt] - par\n",
            "sensor bias fault applied with the wrong sign"),
-    Mutant("fault_delay_off_by_one", "faults", F, "hist[tgt, max(k - int(par), 0) % L]",
+    Mutant("fault_delay_off_by_one", "faults", FK, "hist[tgt, max(k - int(par), 0) % L]",
            "hist[tgt, max(k - int(par) + 1, 0) % L]", "sensor delay fault one sample short (n - 1 samples)"),
-    Mutant("fault_noise_counter", "faults", F, "par * gaussian(seed, k, i)", "par * gaussian(seed, fa.applied[i], i)",
+    Mutant("fault_noise_counter", "faults", FK, "par * gaussian(seed, k, i)", "par * gaussian(seed, fa.applied[i], i)",
            "noise drawn by the count of draws instead of the sample index (not reproducible from the sample)"),
     Mutant("fault_loss_fraction", "faults", F, "tau = tau * (1.0 - tab[i, F_PARAM])", "tau = tau * tab[i, F_PARAM]",
            "thruster loss delivers the lost fraction instead of what remains"),
@@ -280,6 +280,13 @@ MUTANTS = (
            "_install()\n_skip_scipy_at_registry_load()", "_install()",
            "numba's registries load with scipy's BLAS check: every process that loads a kernel imports scipy.linalg",
            ("tests/core/test_numba_import.py::test_a_process_that_loads_a_kernel_does_not_import_scipy_linalg_and_a_kernel_can_still_use_blas",)),
+    Mutant("actuator_imports_numba", "message", A, "from ..jitable import jitable",
+           "from .. import _cache  # noqa: F401\nfrom ..jitable import jitable",
+           "the actuator module imports numba again: every thruster process pays numba's start-up",
+           ("tests/core/test_numba_import.py::test_the_thruster_side_runs_as_plain_python_without_numba_and_the_compiled_loop_compiles_the_same_functions",)),
+    Mutant("jitable_inlined", "exact", "src/riser_core/jitable.py", 'register_jitable(inline="never")(fn)',
+           'register_jitable(inline="always")(fn)',
+           "the plain-Python thruster functions inlined at numba's IR level (changes the fused loop's results)"),
     # ---- multi-host ----
     Mutant("external_node_started_anyway", "multihost", SUPERVISOR, "        if name in external:  # started by the user",
            "        if name in ():  # started by the user", "riser-hil --external plant starts its own plant as well",

@@ -22,6 +22,8 @@ import sys
 from functools import lru_cache
 from pathlib import Path
 
+from . import jitable
+
 PACKAGE_DIR = Path(__file__).resolve().parent
 
 
@@ -118,3 +120,4 @@ def _skip_scipy_at_registry_load() -> None:
 _import_numba()
 _install()
 _skip_scipy_at_registry_load()
+jitable.register_pending()  # the plain-Python functions the kernels call (riser_core.jitable)

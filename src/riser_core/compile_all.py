@@ -46,7 +46,6 @@ def compile_group(integrator: str) -> tuple[str, float]:
         run(sc)
         sc.plant.warm_up()
         sc.controller.warm_up()
-        sc.actuator.warm_up()
         sc.faults.warm_up()
         sc.sensors.warm_up()
     return integrator, time.monotonic() - t0

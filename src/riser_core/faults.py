@@ -20,10 +20,12 @@ of the run). Faults on the same target apply in file order (a bias after a scale
 the true sensor history. "off" emits NaN, not silence: the sample (and the lockstep loop) goes on, and a
 guarded controller sees an invalid reading it must reject (the guards of the controller).
 
-Compiled: `FaultArrays` (one row per fault) and two kernels, `apply_sensor_faults(fa, k, y0, y1, y3)` and
-`apply_thruster_fault(fa, k, tau)`, called by every driver at each control sample (runs/loops.control_sample, the
-plant node before it publishes, the actuator node on the thrust it delivers), so the same file gives the same run
-headless and in the lockstep graph, bit for bit. Noise is counter-based (splitmix64, Steele et al. 2014): the
+`FaultArrays` (one row per fault) and two functions, `apply_sensor_faults(fa, k, y0, y1, y3)` (a numba kernel, in
+riser_core.fault_kernels: the plant, which loads numba anyway) and `apply_thruster_fault(fa, k, tau)` (plain
+Python compiled into the loops, riser_core.jitable: the thruster process does not load numba), called by every
+driver at each control sample (runs/loops.control_sample, the plant node before it publishes, the actuator
+node on the thrust it delivers), so the same file gives the same run headless and in the lockstep graph, bit
+for bit. This module itself never imports numba. Noise is counter-based (splitmix64, Steele et al. 2014): the
 value at sample k depends only on (seed, k, fault index), never on how many values were drawn before.
 """
 from __future__ import annotations
@@ -35,28 +37,17 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from . import _cache  # noqa: F401  (stale-cache guard: imports numba, before every @njit of the package)
-from numba import njit
-
 from .errors import ConfigError
+from .fault_table import (F_K0, F_K1, F_KIND, F_PARAM, F_TARGET, K_T_LOSS, K_T_STUCK, N_COLS, NEVER, SENSOR_TYPES,
+                          THRUSTER_TYPES)
+from .jitable import jitable
 from .params import load_yaml_file
 
 SENSORS = ("displacement", "slope", "shear")  # index = position in (y0, y1, y3)
 THRUSTER = "thruster"
 TARGETS = (*SENSORS, THRUSTER)
 UNITS = {"displacement": "m", "slope": "", "shear": "1/m^2", THRUSTER: "N"}  # of a bias or a noise std
-# type -> (kind id, its parameter or None, what the parameter must be)
-SENSOR_TYPES = {"off": (0, None), "stuck": (1, None), "bias": (2, "value"), "scale": (3, "factor"),
-                "noise": (4, "std"), "delay": (5, "samples"), "intermittent": (6, "probability")}
-THRUSTER_TYPES = {"stuck": (10, None), "loss": (11, "fraction"), "off": (12, None)}
-K_OFF, K_STUCK, K_BIAS, K_SCALE, K_NOISE, K_DELAY, K_INTERMITTENT = range(7)
-K_T_STUCK, K_T_LOSS, K_T_OFF = 10, 11, 12
 MAX_DELAY = 100_000  # samples (100 s at 1 kHz): the history ring's length is the largest delay + 1
-NEVER = np.iinfo(np.int64).max // 2  # k_end of a fault without an end
-
-# the fault table's columns
-F_TARGET, F_KIND, F_K0, F_K1, F_PARAM = range(5)
-N_COLS = 5
 
 
 class FaultError(ConfigError):
@@ -74,76 +65,8 @@ class FaultArrays(NamedTuple):
     seed: np.ndarray  # (1,) uint64
 
 
-# ---- counter-based noise ----
-@njit(cache=True, inline="always")
-def splitmix64(x):
-    """One splitmix64 output for the uint64 counter x (Steele, Lea, Flood 2014; Vigna's constants)."""
-    z = x + np.uint64(0x9E3779B97F4A7C15)
-    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-    return z ^ (z >> np.uint64(31))
-
-
-@njit(cache=True, inline="always")
-def uniform01(seed, k, fault, stream):
-    """A uniform number in (0, 1] from (seed, sample k, fault index, stream): 53 bits of a splitmix64 hash chain."""
-    h = splitmix64(seed ^ splitmix64(np.uint64(k)))
-    h = splitmix64(h ^ np.uint64(fault * 2 + stream))
-    return (float(h >> np.uint64(11)) + 1.0) * (1.0 / 9007199254740992.0)
-
-
-@njit(cache=True, inline="always")
-def gaussian(seed, k, fault):
-    """A standard normal number (Box-Muller on two counter-based uniforms) for (seed, sample k, fault)."""
-    u1 = uniform01(seed, k, fault, 0)
-    u2 = uniform01(seed, k, fault, 1)
-    return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
-
-
-# ---- the kernels every driver calls once per control sample ----
-@njit(cache=True)
-def apply_sensor_faults(fa, k, y0, y1, y3):
-    """The readings (p(w), p'(w), p'''(w)) of sample k as the faulty sensors report them.
-
-    Records the true readings in the history ring first (a delay reads them), then applies every sensor fault
-    active at k, in table order. Call it exactly once per sample, in sample order."""
-    tab = fa.table
-    if tab.shape[0] == 0:
-        return y0, y1, y3
-    hist, w = fa.hist, fa.work
-    L = hist.shape[1]
-    j = k % L
-    hist[0, j], hist[1, j], hist[2, j] = y0, y1, y3
-    w[0], w[1], w[2] = y0, y1, y3
-    seed = fa.seed[0]
-    for i in range(tab.shape[0]):
-        tgt = int(tab[i, F_TARGET])
-        if tgt > 2 or k < tab[i, F_K0] or k >= tab[i, F_K1]:
-            continue
-        kind = int(tab[i, F_KIND])
-        par = tab[i, F_PARAM]
-        if kind == K_OFF:
-            w[tgt] = np.nan
-        elif kind == K_STUCK:
-            if fa.applied[i] == 0:
-                fa.state[i] = w[tgt]
-            w[tgt] = fa.state[i]
-        elif kind == K_BIAS:
-            w[tgt] = w[tgt] + par
-        elif kind == K_SCALE:
-            w[tgt] = w[tgt] * par
-        elif kind == K_NOISE:
-            w[tgt] = w[tgt] + par * gaussian(seed, k, i)
-        elif kind == K_DELAY:
-            w[tgt] = hist[tgt, max(k - int(par), 0) % L]
-        elif kind == K_INTERMITTENT:
-            if uniform01(seed, k, i, 0) <= par:
-                w[tgt] = np.nan
-        fa.applied[i] += 1
-    return w[0], w[1], w[2]
-
-
-@njit(cache=True)
+# ---- the thruster side: plain Python, compiled into the loops that call it (riser_core.jitable) ----
+@jitable
 def apply_thruster_fault(fa, k, tau):
     """The thrust [N] the faulty thruster delivers at sample k when its model delivers tau."""
     tab = fa.table
@@ -163,7 +86,7 @@ def apply_thruster_fault(fa, k, tau):
     return tau
 
 
-@njit(cache=True, inline="always")
+@jitable
 def accept_thrust(held, tau):
     """The plant's input guard: a non-finite thrust is rejected and the thrust held stays in force."""
     if math.isfinite(tau):
@@ -308,6 +231,8 @@ class Faults:
 
     def sensors(self, k: int, y0: float, y1: float, y3: float) -> tuple[float, float, float]:
         """apply_sensor_faults for one sample (the plant node calls this once per sample)."""
+        from .fault_kernels import apply_sensor_faults  # numba: imported by the first call, not by the module
+
         a, b, c = apply_sensor_faults(self.arrays, int(k), float(y0), float(y1), float(y3))
         return float(a), float(b), float(c)
 
@@ -333,8 +258,7 @@ class Faults:
                 for i, f in enumerate(self.faults)]
 
     def warm_up(self) -> None:
-        """Load both kernels now (numba reads its cache on first call), on a scratch copy."""
+        """Load the sensor kernel now (numba reads its cache on first call), on a scratch copy: what the plant
+        calls; the thruster side is plain Python and needs nothing loaded."""
         scratch = Faults([{"target": "slope", "type": "noise", "start": 0.0, "end": None, "std": 1.0}], 1.0)
         scratch.sensors(0, 0.0, 0.0, 0.0)
-        scratch.thruster(0, 0.0)
-        accept_thrust(0.0, 0.0)

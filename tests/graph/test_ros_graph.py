@@ -258,6 +258,9 @@ def test_actuator_watchdog_and_lifecycle(tmp_path, ros_ctx):
         assert expected == [(1_000_000, 2.0e6), (2_000_000, 3.0e6), (3_000_000, 3.0e6)]
         first = command(1, 5.0e6)
         begin = thrust.index(first)
+        # the thruster's arithmetic is plain Python (riser_core.jitable): the answering process never loaded numba
+        maps = Path(f"/proc/{act.pid}/maps").read_text()
+        assert "llvmlite" not in maps, "the actuator process loaded numba's LLVM (llvmlite) to answer commands"
         command(2, 6.0e6)
         command(3, 6.0e6)
         assert command(2, 9.0e6) == (2_000_000, 3.0e6)  # answered with the thrust in force, 9e6 not applied

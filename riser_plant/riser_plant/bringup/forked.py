@@ -102,7 +102,7 @@ def warm(modules: Sequence[str], params: Mapping | None) -> None:
         sc = Scenario(dict(params), 1.0)
     except RiserError:
         return
-    for obj in (sc.plant, sc.controller, sc.actuator, sc.faults, sc.sensors):
+    for obj in (sc.plant, sc.controller, sc.faults, sc.sensors):  # the actuator has no kernel (jitable)
         obj.warm_up()
 
 

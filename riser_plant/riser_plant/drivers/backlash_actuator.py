@@ -20,7 +20,7 @@ from riser_core.errors import RiserError
 from riser_core.faults import THRUSTER, Faults
 from riser_core.sampling import steps_in
 from riser_msgs_py import convert as cv
-from riser_msgs_py.node_utils import run_node, warm_up
+from riser_msgs_py.node_utils import run_node
 from riser_plant.drivers.seam import ThrusterDriver
 from riser_plant.fault_report import FaultReporter
 
@@ -42,8 +42,7 @@ class BacklashActuatorNode(ThrusterDriver):
         Actuator.from_params(params)  # a bad backlash is a start-up error (exit 2), not a failed configure
         dt = float(params["grid.dt"])
         n_ctrl = steps_in(float(params["control.period"]), dt, "control.period")
-        faults = Faults.from_params(params, n_ctrl * dt)
-        warm_up(faults)
+        faults = Faults.from_params(params, n_ctrl * dt)  # the thruster side: plain Python, nothing to load
         period_ns = cv.seconds_to_ns(n_ctrl * dt)
         duration = float(params["hil.duration"])
         return Settings(period_ns, faults, round(duration * 1e9 / period_ns) - 1 if duration > 0 else -1)
@@ -54,7 +53,6 @@ class BacklashActuatorNode(ThrusterDriver):
     def configure_hardware(self) -> str | None:
         try:
             self.actuator = Actuator.from_params(self.params)
-            warm_up(self.actuator)
         except RiserError as exc:
             return str(exc)
         self.get_logger().info(f"configured: {self.actuator.describe()}, {self.watchdog_text}")

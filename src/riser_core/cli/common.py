@@ -248,7 +248,7 @@ def resolve_params(args: argparse.Namespace, default_files: Sequence[str] = ()) 
             flags[key] = value
     faults = getattr(args, "faults", None)
     if faults is not None:
-        from ..faults import read_file  # only with a faults file: riser_core.faults imports the kernels (numba)
+        from ..faults import read_file  # only with a faults file (the schedule: no numba, no kernel)
 
         read_file(faults)  # a bad faults file is one line before anything runs
         flags["faults.file"] = str(Path(faults).resolve())

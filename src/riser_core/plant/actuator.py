@@ -2,7 +2,8 @@
 
 One implementation for the headless loop (runs/loops.control_sample calls `actuator_update`) and the ROS actuator
 node (which holds an `Actuator`). Its parameters and state are float vectors with named layouts, so that
-the compiled loop can carry them; `Actuator` is the Python face of both.
+the compiled loop can carry them; `Actuator` is the Python face of both. The two functions are plain Python
+(riser_core.jitable): the node runs them as such and never imports numba; the loop compiles them in.
 
 Per control sample k (period Tc, command gamma_k held over [t_k, t_k + Tc)):
 
@@ -28,10 +29,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from .. import _cache  # noqa: F401  (stale-cache guard: imports numba, before every @njit of the package)
-from numba import njit
-
 from ..errors import ConfigError
+from ..jitable import jitable
 from ..sampling import steps_in
 from ..tables.fields import Field, Layout
 
@@ -57,7 +56,7 @@ class ActuatorArrays(NamedTuple):
     state: np.ndarray  # ACT_STATE
 
 
-@njit(cache=True, inline="always")
+@jitable
 def backlash(tau_prev, gamma, varrho, B):
     """Backlash (4) as the exact play operator: tau = max(varrho(gamma - B), min(varrho(gamma + B), tau_prev))."""
     lower = varrho * (gamma - B)
@@ -70,7 +69,7 @@ def backlash(tau_prev, gamma, varrho, B):
     return out
 
 
-@njit(cache=True, inline="always")
+@jitable
 def actuator_update(act, act_state, gamma, Tc):
     """Command gamma [N] in, applied thrust tau [N] out (held for the control period Tc [s]): backlash (4),
     then saturation, rate limit and lag (each off when its parameter is 0)."""
@@ -148,7 +147,3 @@ class Actuator:
             if p[key] > 0.0:
                 parts.append(f"{key} = {p[key]:g} {unit}")
         return ", ".join(parts)
-
-    def warm_up(self) -> None:
-        """Load the compiled kernel now (numba reads its cache on first call), not at the first command."""
-        Actuator(1.0, 0.0).update(0.0)

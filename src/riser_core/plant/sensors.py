@@ -16,7 +16,7 @@ Definition (exact, in control samples k of period Tc; P = period / Tc and L = la
     y_r(k) = Q(y(j) + bias + std n(j)),   Q(v) = Delta floor(v / Delta + 1/2)   (Q = identity if Delta = 0)
 
 so a reading is held for P samples and arrives L samples late; n(j) is a standard normal number that depends
-only on (seed, j, channel) (splitmix64, as the faults' noise: faults.gaussian), never on how many numbers were
+only on (seed, j, channel) (splitmix64, as the faults' noise: fault_kernels.gaussian), never on how many numbers were
 drawn before. Every driver calls `apply_sensors` once per control sample, in sample order, before the sensor
 faults (runs/loops.control_sample headless; the plant node before it publishes), so a headless run and a lockstep
 graph run see the same readings bit for bit. `sensors.enabled: false` (paper.yaml) leaves the true signals.
@@ -33,7 +33,7 @@ from .. import _cache  # noqa: F401  (stale-cache guard: imports numba, before e
 from numba import njit
 
 from ..errors import ConfigError
-from ..faults import gaussian
+from ..fault_kernels import gaussian
 
 CHANNELS = ("displacement", "slope", "shear")  # index = position in (y0, y1, y3)
 UNITS = {"displacement": "m", "slope": "rad", "shear": "1/m^2"}

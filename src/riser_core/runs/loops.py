@@ -20,8 +20,9 @@ from numba import njit
 
 from ..control.estimator import estimator_update, log_estimate
 from ..control.laws import L_NONE, S_GAMMA, controller_update
-from ..faults import accept_thrust, apply_sensor_faults, apply_thruster_fault
-from ..plant.actuator import actuator_update
+from ..fault_kernels import apply_sensor_faults
+from ..faults import accept_thrust, apply_thruster_fault  # plain Python, compiled in here (riser_core.jitable)
+from ..plant.actuator import actuator_update  # plain Python, compiled in here (riser_core.jitable)
 from ..plant.exact import X_DT, X_DX, exact_disturbance, exact_period, exact_rows
 from ..plant.fd_kernels import C_D_MEAN, C_DT, C_DX, DIST_BLOCK, advance_in_block, boundary_signals, dist_block
 from ..plant.sensors import apply_sensors

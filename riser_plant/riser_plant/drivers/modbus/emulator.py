@@ -48,7 +48,6 @@ class Drive:
         self.actuator = Actuator(float(params["backlash.varrho"]), float(params["backlash.B"]),
                                  float(params["thruster.tau_max"]), float(params["thruster.rate_max"]),
                                  float(params["thruster.time_constant"]), self.tick_s)
-        self.actuator.warm_up()
         self.setpoint = 0.0
         self.heartbeat = 0
         self.control = 0
