@@ -397,6 +397,8 @@ def main() -> int:
     ap.add_argument("--only", nargs="+", default=[], metavar="NAME")
     ap.add_argument("--list", action="store_true", help="list the mutants and exit")
     args = ap.parse_args()
+    if unknown := sorted(set(args.only) - {m.name for m in MUTANTS}):
+        ap.error(f"--only: no mutant named {', '.join(unknown)} (--list shows the {len(MUTANTS)} names)")
     chosen = [m for m in MUTANTS if not args.only or m.name in args.only]
     if args.list:
         for m in chosen:
