@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hil_checks import skip_unless_the_machine_keeps_time
 from rosutil import pid_alive, start, stop, wait_for
 from riser_core.runs.outputs import read_trace
 from riser_core.params import merge, to_ros_yaml
@@ -265,6 +266,8 @@ def test_realtime_modbus_run_matches_the_backlash_actuator_run_within_20_percent
         results[name] = json.loads((out / "summary.json").read_text())
     b, m = results["backlash"], results["modbus"]
     assert m["hil"]["actuator"] == "modbus" and b["hil"]["actuator"] == "backlash"
+    for name, summary in results.items():
+        skip_unless_the_machine_keeps_time(summary, 0.01, f"control quality of the realtime {name} run")
     for key in ("rms_p_tip", "settle_time"):
         assert b["metrics"][key] is not None and m["metrics"][key] is not None, (key, b["metrics"], m["metrics"])
         assert abs(m["metrics"][key] - b["metrics"][key]) <= 0.2 * abs(b["metrics"][key]), (key, b["metrics"][key],

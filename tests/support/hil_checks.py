@@ -60,3 +60,21 @@ def checkpoint_stamp(path: Path) -> int:
         return checkpoint.read(path).stamp_ns
     except ConfigError:
         return -1
+
+
+MACHINE_ROUND_TRIP_SHARE = 0.25  # a realtime verdict needs the round trip's median within a quarter of the period
+
+
+def skip_unless_the_machine_keeps_time(summary: dict, period: float, what: str) -> None:
+    """Skip a realtime verdict the machine cannot give: when the graph's round trip (the plant's latency p50:
+    state out, thrust back) took more than a quarter of the sample period, late samples and a degraded loop
+    are the machine's, not the product's. On the 2-core VM the p50 is ~0.7 ms at 10 ms when its neighbours
+    leave it the cores; seen 8.7 ms (every other sample late, with the tree before and after a change alike)
+    when they did not. The skip says what was measured."""
+    import pytest
+
+    p50 = float(summary["hil"]["plant"]["latency_p50"])
+    if p50 > MACHINE_ROUND_TRIP_SHARE * period:
+        pytest.skip(f"{what}: this machine's round trip p50 was {p50 * 1e3:.1f} ms, more than "
+                    f"{MACHINE_ROUND_TRIP_SHARE:g} of the {period * 1e3:g} ms period (a machine that keeps time: "
+                    f"~0.7 ms): the verdict would be the machine's")
