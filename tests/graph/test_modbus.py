@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hil_checks import skip_unless_the_machine_keeps_time
+from hil_checks import cpu_times, skip_unless_the_machine_keeps_time
 from rosutil import pid_alive, start, stop, wait_for
 from riser_core.runs.outputs import read_trace
 from riser_core.params import merge, to_ros_yaml
@@ -41,6 +41,9 @@ def emulator(tmp: Path, *args: str, port: int = 0, name: str = "emulator") -> tu
 COMPARISON_S = 15.0  # [s] simulated: the tip enters the 1 m band at ~11.5 s (headless), the shortest run with a time-to-band
 
 
+COMPARISON_CPU: dict[str, tuple[int, int]] = {}  # cpu_times() when the comparison runs started
+
+
 @pytest.fixture(scope="module", autouse=True)
 def comparison_runs(request, tmp_path_factory):
     """riser-hil realtime with --actuator backlash and with --actuator modbus (thruster.yaml: adaptive_inverse_hil
@@ -52,6 +55,7 @@ def comparison_runs(request, tmp_path_factory):
         yield runs
         return
     tmp = tmp_path_factory.mktemp("comparison")
+    COMPARISON_CPU["before"] = cpu_times()  # the host's share of the CPU while they run (skip_unless_...)
     for name, domain in (("backlash", 144), ("modbus", 145)):
         out = tmp / name
         runs[name] = (out, subprocess.Popen(HIL + ["--actuator", name, "--mode", "realtime", "--duration",
@@ -267,7 +271,8 @@ def test_realtime_modbus_run_matches_the_backlash_actuator_run_within_20_percent
     b, m = results["backlash"], results["modbus"]
     assert m["hil"]["actuator"] == "modbus" and b["hil"]["actuator"] == "backlash"
     for name, summary in results.items():
-        skip_unless_the_machine_keeps_time(summary, 0.01, f"control quality of the realtime {name} run")
+        skip_unless_the_machine_keeps_time(summary, 0.01, f"control quality of the realtime {name} run",
+                                           COMPARISON_CPU["before"])
     for key in ("rms_p_tip", "settle_time"):
         assert b["metrics"][key] is not None and m["metrics"][key] is not None, (key, b["metrics"], m["metrics"])
         assert abs(m["metrics"][key] - b["metrics"][key]) <= 0.2 * abs(b["metrics"][key]), (key, b["metrics"][key],

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from helpers import params_with
-from hil_checks import (COMMON_ARGS, EQUALITY_CASES, assert_reproduces_headless, checkpoint_stamp,
+from hil_checks import (COMMON_ARGS, EQUALITY_CASES, assert_reproduces_headless, checkpoint_stamp, cpu_times,
                         skip_unless_the_machine_keeps_time)
 from rosutil import REPO, node_cmd, pid_alive, ros_env, start, stop, wait_for, wardens_of
 from riser_core.plant.actuator import Actuator
@@ -180,6 +180,7 @@ def test_realtime_closes_its_samples_on_time_at_rtf_1(tmp_path):
     the plant reports as its longest run: the late samples outside it are what pacing decides, and mispacing
     spreads them over the whole run."""
     env = ros_env(tmp_path)
+    before = cpu_times()
     res = riser_hil(tmp_path, env, "--mode", "realtime", "--rtf", "1", "--controller", "he2011", "--control-period",
                     "0.01", "--duration", "3", "--no-figures", "--out", str(tmp_path / "rt"))
     assert res.returncode == 0, res.stderr
@@ -189,7 +190,7 @@ def test_realtime_closes_its_samples_on_time_at_rtf_1(tmp_path):
     summary = json.loads((tmp_path / "rt" / "summary.json").read_text())
     assert summary["hil"]["plant"]["samples"] == 300 and summary["hil"]["plant"]["late_samples"] == late
     print(f"late samples {late} of 300, the longest run {longest}")
-    skip_unless_the_machine_keeps_time(summary, 0.01, "pacing at rtf 1")
+    skip_unless_the_machine_keeps_time(summary, 0.01, "pacing at rtf 1", before)
     # apart from one stall of the machine (up to 2 s), a fifth of the samples late at most (quiet: 0-16 in all);
     # mispacing is far past it (10x ahead: 127 outside the longest run; a period behind: 143, every other sample)
     assert late - longest < 60 and longest < 200, (late, longest)

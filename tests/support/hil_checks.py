@@ -63,18 +63,32 @@ def checkpoint_stamp(path: Path) -> int:
 
 
 MACHINE_ROUND_TRIP_SHARE = 0.25  # a realtime verdict needs the round trip's median within a quarter of the period
+MACHINE_STEAL_SHARE = 0.10  # ... or a host that left this VM its cores (steal below a tenth of the CPU time)
 
 
-def skip_unless_the_machine_keeps_time(summary: dict, period: float, what: str) -> None:
-    """Skip a realtime verdict the machine cannot give: when the graph's round trip (the plant's latency p50:
-    state out, thrust back) took more than a quarter of the sample period, late samples and a degraded loop
-    are the machine's, not the product's. On the 2-core VM the p50 is ~0.7 ms at 10 ms when its neighbours
-    leave it the cores; seen 8.7 ms (every other sample late, with the tree before and after a change alike)
-    when they did not. The skip says what was measured."""
+def cpu_times() -> tuple[int, int]:
+    """(steal, total) jiffies of all CPUs so far (/proc/stat): the host's share of this VM's time is the
+    difference of two readings."""
+    with open("/proc/stat") as fh:
+        fields = [int(v) for v in fh.readline().split()[1:]]
+    return fields[7] if len(fields) > 7 else 0, sum(fields[:8])
+
+
+def skip_unless_the_machine_keeps_time(summary: dict, period: float, what: str, since: tuple[int, int]) -> None:
+    """Skip a realtime verdict the machine could not give: when the host took more than a tenth of this VM's
+    CPU time during the run (steal, from `since` = cpu_times() before it) and the graph's round trip (the
+    plant's latency p50: state out, thrust back) took more than a quarter of the sample period. Both: a slow
+    round trip alone is also what a mispaced plant gives (ten times ahead, its samples queue), and that must
+    still fail. On the 2-core VM the p50 is ~0.7 ms at 10 ms and steal 0-5 % when the host leaves it the
+    cores; seen 7.7-32.6 ms with 50 % steal (every other sample late, with the tree before and after a change
+    alike). The skip says what was measured."""
     import pytest
 
+    steal, total = (now - then for now, then in zip(cpu_times(), since))
+    share = steal / total if total > 0 else 0.0
     p50 = float(summary["hil"]["plant"]["latency_p50"])
-    if p50 > MACHINE_ROUND_TRIP_SHARE * period:
-        pytest.skip(f"{what}: this machine's round trip p50 was {p50 * 1e3:.1f} ms, more than "
-                    f"{MACHINE_ROUND_TRIP_SHARE:g} of the {period * 1e3:g} ms period (a machine that keeps time: "
-                    f"~0.7 ms): the verdict would be the machine's")
+    if share > MACHINE_STEAL_SHARE and p50 > MACHINE_ROUND_TRIP_SHARE * period:
+        pytest.skip(f"{what}: the host took {100 * share:.0f} % of this machine's CPU time during the run and the "
+                    f"round trip p50 was {p50 * 1e3:.1f} ms, more than {MACHINE_ROUND_TRIP_SHARE:g} of the "
+                    f"{period * 1e3:g} ms period (a machine that keeps time: ~0.7 ms): the verdict would be the "
+                    "machine's")
