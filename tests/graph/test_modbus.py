@@ -244,7 +244,9 @@ def test_no_drive_fails_configure_and_a_frozen_drive_never_blocks_the_executor(t
         impl.procs.append(drive)
         assert probe.transition(Transition.TRANSITION_CONFIGURE) and probe.transition(Transition.TRANSITION_ACTIVATE)
         assert probe.wait(probe.connected, 60)
-        assert probe.command(4.0e6)[1] == 1.0e6
+        # the play from 0 to 4e6 - B; an exchange over the 50 ms budget (a loaded host) is answered with the last
+        # feedback, the drive's 0 before it: re-sent until answered (4e6 again leaves the play where it is)
+        assert probe.wait(lambda: probe.command(4.0e6)[1] == 1.0e6, 60)
         drive.send_signal(signal.SIGSTOP)
         try:
             answers = [probe.command(g, timeout=30) for g in (5.0e6, 6.0e6, 7.0e6)]  # 30 s < io_timeout 60 s
