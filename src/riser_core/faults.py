@@ -30,10 +30,11 @@ value at sample k depends only on (seed, k, fault index), never on how many valu
 """
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 from typing import Any, NamedTuple
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
@@ -63,6 +64,15 @@ class FaultArrays(NamedTuple):
     hist: np.ndarray  # (3, L) float64: the true sensor readings of the last L samples (ring, index k % L)
     work: np.ndarray  # (3,) float64: scratch for the readings being faulted
     seed: np.ndarray  # (1,) uint64
+
+
+@functools.cache
+def _sensor_kernel() -> Callable[..., tuple[float, float, float]]:
+    """fault_kernels.apply_sensor_faults, imported (with numba) at the first sensor sample, not with this module;
+    looked up once: the plant calls it every sample."""
+    from .fault_kernels import apply_sensor_faults
+
+    return apply_sensor_faults
 
 
 # ---- the thruster side: plain Python, compiled into the loops that call it (riser_core.jitable) ----
@@ -231,9 +241,7 @@ class Faults:
 
     def sensors(self, k: int, y0: float, y1: float, y3: float) -> tuple[float, float, float]:
         """apply_sensor_faults for one sample (the plant node calls this once per sample)."""
-        from .fault_kernels import apply_sensor_faults  # numba: imported by the first call, not by the module
-
-        a, b, c = apply_sensor_faults(self.arrays, int(k), float(y0), float(y1), float(y3))
+        a, b, c = _sensor_kernel()(self.arrays, int(k), float(y0), float(y1), float(y3))
         return float(a), float(b), float(c)
 
     def thruster(self, k: int, tau: float) -> float:

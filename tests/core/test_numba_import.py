@@ -7,8 +7,6 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -72,13 +70,13 @@ print("numba" in sys.modules, "llvmlite" in sys.modules, *taus)
 """
 
 
-def test_the_thruster_side_runs_as_plain_python_without_numba_and_the_compiled_loop_compiles_the_same_functions():
+def test_the_thruster_side_runs_as_plain_python_without_numba_and_the_compiled_loop_compiles_the_same_functions(tmp_path):
     """riser_core.jitable: the actuator and the thruster faults, used from Python as a thruster process uses them,
     never import numba; their values are those of (4) and the lag written out here, halved by the loss. The same
     functions compiled into a kernel give the same numbers bit for bit."""
     import math
 
-    out = probe(Path.cwd(), code=THRUSTER_PROBE)
+    out = probe(tmp_path, code=THRUSTER_PROBE)
     assert out[:2] == ["False", "False"], out
     a = math.exp(-0.01 / 0.05)
     # the play (4): clamp(prev, gamma - 2, gamma + 2); then |u| <= 10; then |u - prev| <= 1e3 N/s x 0.01 s:

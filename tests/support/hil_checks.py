@@ -63,7 +63,7 @@ def checkpoint_stamp(path: Path) -> int:
 
 
 MACHINE_ROUND_TRIP_SHARE = 0.25  # a realtime verdict needs the round trip's median within a quarter of the period
-MACHINE_STEAL_SHARE = 0.10  # ... or a host that left this VM its cores (steal below a tenth of the CPU time)
+MACHINE_STEAL_SHARE = 0.10  # ... unless the host left this VM its cores (steal at most a tenth of its CPU time)
 
 
 def cpu_times() -> tuple[int, int]:
