@@ -7,6 +7,7 @@ key or a value of the wrong type is a :class:`ConfigError` that names the key an
 """
 from __future__ import annotations
 
+import copy
 from importlib import resources
 from pathlib import Path
 from typing import Any, Union
@@ -85,9 +86,22 @@ def read_yaml(path: Union[str, Path]) -> Params:
     return dict(_ros_section(doc, str(p)))
 
 
+_DEFAULTS: dict[tuple[str, int, int], Params] = {}  # the defaults file read once per process, by (path, mtime, size)
+
+
 def default_params() -> Params:
-    """The paper defaults as a fresh flat dict."""
-    return read_yaml(defaults_path())
+    """The paper defaults as a fresh flat dict (a copy the caller may change).
+
+    The file is parsed once per process and again only if it changed on disk: a command line run reads the
+    defaults several times (the parser's documented defaults, the merge, the checks), and every node and
+    test that builds a scenario reads them."""
+    path = defaults_path()
+    st = path.stat()
+    key = (str(path), st.st_mtime_ns, st.st_size)
+    if key not in _DEFAULTS:
+        _DEFAULTS.clear()
+        _DEFAULTS[key] = read_yaml(path)
+    return copy.deepcopy(_DEFAULTS[key])
 
 
 def _coerce(key: str, value: Any, default: Any) -> Value:

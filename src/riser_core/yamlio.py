@@ -4,6 +4,12 @@ PyYAML implements YAML 1.1, where a float needs a dot: `1e-4` and `1E6` are read
 `std: 1e-4` was refused as "not a number". `Loader` is PyYAML's safe loader with the YAML 1.2 core-schema
 float rule instead: `1e-4`, `1E6`, `.5`, `-2.5e+3`, `+1.`, `.inf`, `.nan` are floats; integers, booleans and
 names are read as before.
+
+Where PyYAML has its libyaml binding (its wheels do), the document is scanned and parsed by libyaml
+(`yaml.CSafeLoader`), ten to twenty times faster than the pure-Python parser: the paper defaults alone took
+~70 ms of CPU to read in Python, in every process that loads parameters (each node, each command line run,
+each test that builds a scenario). The resolver and the constructor, where the float rule lives, are the same
+Python classes either way, so both read every document alike.
 """
 from __future__ import annotations
 
@@ -23,8 +29,12 @@ FLOAT_12 = re.compile(r"""^(?:
     |\.(?:nan|NaN|NAN))$""", re.X)
 
 
-class Loader(yaml.SafeLoader):
-    """yaml.SafeLoader with the YAML 1.2 float resolver (see the module docstring)."""
+# libyaml's parser where PyYAML was built with it, the Python parser otherwise
+_Base: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+class Loader(_Base):  # type: ignore[misc,valid-type]
+    """PyYAML's safe loader with the YAML 1.2 float resolver (see the module docstring)."""
 
 
 # replace (not add to) the YAML 1.1 float rule, on this class only (SafeLoader keeps its own table)

@@ -44,6 +44,18 @@ def record_row(row, t, p, dx, tau, d, st):
         row[N_TRACE_HEAD + j] = st[LOGGED_SLOTS[j]]
 
 
+@njit(cache=True)
+def record_field(field, k, p):
+    """field[k, :] = p as a loop. A slice assignment from an array compiles numba's shape-mismatch error (its
+    message formatted with str and unicode concatenation) into the kernel: ~4 s of each fused loop's compile
+    and a larger cache entry for every process to load. Each row has the length of p (runs/simulation.run allocates (rows, N + 1))."""
+    row = field[k]
+    if row.shape[0] != p.shape[0]:
+        raise ValueError("record_field: the field row and the plant state differ in length")
+    for i in range(p.shape[0]):
+        row[i] = p[i]
+
+
 @njit(cache=True, inline="always")
 def control_sample(ctrl, act, fa, sa, hold, p, dx, kc, Tc):
     """Control sample kc, the same in both fused loops: boundary signals -> sensor models (plant/sensors.py)
@@ -88,7 +100,7 @@ def simulate_fd(pa, ctrl, act, fa, sa, hold, n_ctrl, n_out, n0, n1, trace, field
             next_ctrl = next_ctrl + n_ctrl if ctrl.kind != L_NONE or fa.table.shape[0] or sa.on[0] else n1
         if n == next_out:
             record_row(trace[n // n_out], n * dt, p, dx, hold[0], dtable[n - offset], ctrl.state)
-            field[n // n_out, :] = p
+            record_field(field, n // n_out, p)
             log_estimate(ctrl.est, n // n_out)
             next_out += n_out
         nxt = min(next_ctrl, next_out, n1, offset + DIST_BLOCK)
@@ -111,7 +123,7 @@ def simulate_exact(ea, ctrl, act, fa, sa, hold, n_ctrl, n_out, n0, n1, trace, fi
         if n % n_out == 0:
             exact_rows(ea, 1, p.shape[0])
             record_row(trace[n // n_out], n * dt, p, dx, hold[0], exact_disturbance(ea, n * dt), ctrl.state)
-            field[n // n_out, :] = p
+            record_field(field, n // n_out, p)
             log_estimate(ctrl.est, n // n_out)
         nsteps = min(n_ctrl, n1 - n)
         exact_period(ea, hold[0], hold[1], n, nsteps, track)
