@@ -33,7 +33,7 @@ FLOAT_12 = re.compile(r"""^(?:
 _Base: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
-class Loader(_Base):  # type: ignore[misc,valid-type]
+class Loader(_Base):
     """PyYAML's safe loader with the YAML 1.2 float resolver (see the module docstring)."""
 
 
