@@ -8,9 +8,11 @@ three nodes, or a test suite of hundreds of processes, is most of them. `make` r
 install and again only when a source of the package changed (the cache is stamped with a digest of every
 module, riser_core._cache), so every later process loads the kernels in a fraction of a second.
 
-The groups are the fd path (the fused loop `runs/loops.simulate_fd` and the per-sample kernels the nodes call) and
-the exact path (`runs/loops.simulate_exact` and its per-sample kernels); each is driven once through every controller,
-as a short run and sample by sample.
+First, in this process, the per-sample kernels both paths call (the laws, the estimator, the sensor models and the
+sensor faults: ~10 s of compile that each group would otherwise do again). Then the groups, in parallel: the fd
+path (the fused loop `runs/loops.simulate_fd` and the plant's per-sample kernels) and the exact path
+(`runs/loops.simulate_exact` and its per-sample kernels); each loads the shared kernels from the cache and is
+driven once through every controller, as a short run and sample by sample.
 """
 from __future__ import annotations
 
@@ -27,6 +29,21 @@ CASES: tuple[tuple[str, float, tuple[str, ...]], ...] = (
     ("anti_saturation", 0.001, ()), ("none", 0.0, ()), ("adaptive_inverse_hil", 0.01, ()),
     ("adaptive_inverse_hil", 0.01, ("sensors.yaml",)))
 GROUPS = ("fd", "exact")
+
+
+def compile_shared() -> float:
+    """Compile the per-sample kernels both groups call (controller_update, the estimator, apply_sensors and the
+    sensor faults) into the cache. Returns the seconds it took."""
+    from .params import load_params
+    from .runs.simulation import Scenario
+
+    t0 = time.monotonic()
+    sc = Scenario(load_params(["sensors.yaml"], sets=["control.controller=adaptive_inverse_hil", "control.period=0.01"]),
+                  0.02)
+    sc.controller.warm_up()
+    sc.faults.warm_up()
+    sc.sensors.warm_up()
+    return time.monotonic() - t0
 
 
 def compile_group(integrator: str) -> tuple[str, float]:
@@ -59,12 +76,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.jobs < 1:
         ap.error(f"--jobs must be at least 1, got {args.jobs}")
     t0 = time.monotonic()
+    shared = compile_shared()
     if args.jobs == 1:
         done = [compile_group(g) for g in GROUPS]
     else:
         with ProcessPoolExecutor(max_workers=min(args.jobs, len(GROUPS))) as pool:
             done = list(pool.map(compile_group, GROUPS))
-    parts = ", ".join(f"{g} {s:.1f} s" for g, s in done)
+    parts = ", ".join([f"shared {shared:.1f} s"] + [f"{g} {s:.1f} s" for g, s in done])
     print(f"riser_core kernels compiled and cached ({parts}; {time.monotonic() - t0:.1f} s in all)", file=sys.stderr)
     return 0
 
