@@ -31,15 +31,21 @@ CASES: tuple[tuple[str, float, tuple[str, ...]], ...] = (
 GROUPS = ("fd", "exact")
 
 
-def compile_shared() -> float:
-    """Compile the per-sample kernels both groups call (controller_update, the estimator, apply_sensors and the
-    sensor faults) into the cache. Returns the seconds it took."""
+def shared_scenario():
+    """The scenario whose objects compile the shared kernels: the Kalman estimator and the sensor models on, so
+    that their arrays have the types every case of CASES hands to them (tests/core/test_compile_all.py)."""
     from .params import load_params
     from .runs.simulation import Scenario
 
+    return Scenario(load_params(["sensors.yaml"], sets=["control.controller=adaptive_inverse_hil",
+                                                        "control.period=0.01"]), 0.02)
+
+
+def compile_shared() -> float:
+    """Compile the per-sample kernels both groups call (controller_update, the estimator, apply_sensors and the
+    sensor faults) into the cache. Returns the seconds it took."""
     t0 = time.monotonic()
-    sc = Scenario(load_params(["sensors.yaml"], sets=["control.controller=adaptive_inverse_hil", "control.period=0.01"]),
-                  0.02)
+    sc = shared_scenario()
     sc.controller.warm_up()
     sc.faults.warm_up()
     sc.sensors.warm_up()

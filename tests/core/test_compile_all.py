@@ -11,7 +11,7 @@ from __future__ import annotations
 import numba
 import pytest
 
-from riser_core.compile_all import CASES, GROUPS
+from riser_core.compile_all import CASES, GROUPS, shared_scenario
 from riser_core.params import load_params
 from riser_core.runs.simulation import Scenario
 
@@ -34,3 +34,23 @@ def test_every_case_of_the_kernel_compile_shares_one_specialisation_of_the_fused
         seen.setdefault(fused_loop_types(name, period, files, integrator), f"{name} {files}")
     assert len(seen) == 1, (f"{len(seen)} different argument types of the {integrator} fused loop, each a compilation "
                             f"of its own: {list(seen.values())}")
+
+
+def per_sample_kernel_types(sc) -> tuple:
+    """numba's types of what the shared per-sample kernels are called with: the law's gains and state, the
+    estimator's arrays, the sensor models' arrays."""
+    return tuple(numba.typeof(a) for a in (sc.controller.gains, sc.controller.state, sc.controller.estimator.arrays,
+                                           sc.sensors.arrays))
+
+
+@pytest.mark.parametrize("integrator", GROUPS)
+def test_the_shared_kernels_compiled_first_are_the_ones_every_case_calls(integrator: str) -> None:
+    """compile_all compiles the laws, the estimator and the sensor models once, on shared_scenario(), before the
+    groups; a case that handed them other types would compile them again in both groups."""
+    shared = per_sample_kernel_types(shared_scenario())
+    for name, period, files in CASES:
+        if integrator == "exact" and period == 0.0:
+            continue
+        params = load_params(files, sets=[f"control.controller={name}", f"control.period={period}",
+                                          f"grid.integrator={integrator}", "output.period=0.01"])
+        assert per_sample_kernel_types(Scenario(params, 0.02)) == shared, (name, files)
