@@ -194,12 +194,14 @@ def test_a_node_refuses_a_parameter_file_value_outside_the_table_with_the_allowe
 
 
 def test_a_gain_changed_during_a_lockstep_run_matches_the_headless_run_tuned_at_that_sample(tmp_path):
-    """riser-hil lockstep (plant, actuator, controller as processes) with kappa1 changed once 100 commands went
-    out: the run's trace equals, bit for bit, riser_core's headless run with the same change put in force at the
-    sample the controller logged; the untuned headless run differs; the bag has the /parameter_events message."""
+    """riser-hil lockstep (plant, actuator, controller as processes) with kappa1 changed mid-run (100 commands out
+    and the controller's first /diagnostics report seen): the run's trace equals, bit for bit, riser_core's
+    headless run with the same change put in force at the sample the controller logged; the untuned headless
+    run differs; the bag has the /parameter_events message."""
     import re
 
     import numpy as np
+    from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import WrenchStamped
     from rcl_interfaces.msg import ParameterEvent
     from rclpy.parameter import Parameter
@@ -212,17 +214,25 @@ def test_a_gain_changed_during_a_lockstep_run_matches_the_headless_run_tuned_at_
     from riser_plant import rosbag2
 
     env = ros_env(tmp_path)
-    out, bag, duration = tmp_path / "hil", tmp_path / "bag", 6.0
+    out, bag, duration = tmp_path / "hil", tmp_path / "bag", 30.0  # 3000 samples: ~1-3 s of wall time
     hil = start([sys.executable, "-m", "riser_plant.bringup.hil", "--mode", "lockstep", "--duration", str(duration),
                  "--params", "thruster.yaml", "--set", "riser.d_a=2e5", "--no-figures", "--out", str(out),
                  "--record", str(bag)], env, tmp_path / "hil.log")
     probe = Probe(env)
     seen: list[int] = []
     probe.node.create_subscription(WrenchStamped, c.COMMAND, lambda m: seen.append(m.header.stamp.nanosec), c.QOS_CONTROL)
+    reporters: set[str] = set()
+    probe.node.create_subscription(DiagnosticArray, c.DIAGNOSTICS, lambda m: reporters.update(s.name for s in m.status),
+                                   c.QOS_DIAGNOSTICS)
     try:
         client = probe.client("controller")
-        assert wait_for(lambda: len(seen) >= 100 or hil.poll() is not None, 300, probe.spin), \
-            (tmp_path / "hil.log").read_text()
+        # the change once the controller has reported on /diagnostics (its first report comes a second of wall time
+        # after it started), as a user tunes a running graph: not in the first moments after it joined, when its
+        # /parameter_events publisher may not yet be matched with the recorder (volatile: the bag then misses the
+        # change; seen once with the change 100 commands in, 0.2 s after the controller started,
+        # docs/tune_controller.md)
+        assert wait_for(lambda: (len(seen) >= 100 and "controller" in reporters) or hil.poll() is not None, 300,
+                        probe.spin), (tmp_path / "hil.log").read_text()
         res = probe.result(client.set_parameters([Parameter(G + "kappa1", value=8.0e6)]), "set kappa1")
         assert res.results[0].successful, res.results[0].reason
         assert wait_for(lambda: hil.poll() is not None, 600, probe.spin), "riser-hil did not end"
