@@ -10,11 +10,13 @@ Each run clones the repository into a new temporary folder and checks out --rev 
 commit once at the start, so commits made while the runs go on do not change what is measured): committed work
 only, as CI sees it; the venv is built from the lock every time, exactly as `.ci/run` does. `--busy` starts `python -c "while True: pass"` for the
 duration of each run and stops it afterwards. The output ends with a Markdown table (one row a run) and the
-15 slowest tests of every run, as `make test` prints them (`--durations=15`).
+15 slowest tests of every run, as `make test` prints them (`--durations=15`). A failed run's pytest temporary
+folder (every test's node logs, bags and outputs) is copied next to its log, as runN-tmp.
 """
 from __future__ import annotations
 
 import argparse
+import getpass
 import re
 import shutil
 import subprocess
@@ -40,6 +42,7 @@ class Run:
     counts: str = ""
     slowest: list[str] = field(default_factory=list)
     log: Path | None = None
+    kept_tmp: Path | None = None  # a failed run's pytest temporary folder, copied (keep_pytest_tmp)
 
 
 def clone(dest: Path, commit: str) -> None:
@@ -74,6 +77,8 @@ def one_run(index: int, busy: bool, keep: bool, logs: Path, commit: str) -> Run:
         if hog is not None:
             hog.kill()
             hog.wait()
+        if run.status != 0:
+            run.kept_tmp = keep_pytest_tmp(logs / f"run{index}-tmp")
         if not keep:
             shutil.rmtree(work, ignore_errors=True)
     text = run.log.read_text(errors="replace")
@@ -83,6 +88,20 @@ def one_run(index: int, busy: bool, keep: bool, logs: Path, commit: str) -> Run:
         run.suite_s = sum(float(m["secs"]) for m in found)
     run.slowest = [f"{m['secs']}s {m['what']} {m['test']}" for m in SLOW_LINE.finditer(text)][:15]
     return run
+
+
+def keep_pytest_tmp(dest: Path) -> Path | None:
+    """Copy the temporary folder of the pytest session that ran last (pytest's `pytest-current`: the failing
+    phase's, since make stops at the first failing one) to `dest`: every test's node logs, bags and run folders,
+    which pytest itself deletes three sessions later. Returns `dest`, or None if there is none to copy."""
+    current = Path(tempfile.gettempdir()) / f"pytest-of-{getpass.getuser()}" / "pytest-current"
+    if not current.exists():
+        return None
+    try:
+        shutil.copytree(current.resolve(), dest, symlinks=True, ignore_dangling_symlinks=True, dirs_exist_ok=True)
+    except shutil.Error:
+        pass  # a socket or a file that vanished meanwhile: the rest is copied
+    return dest
 
 
 def table(runs: list[Run]) -> str:
@@ -115,7 +134,8 @@ def main(argv: list[str] | None = None) -> int:
     for i in range(1, args.runs + 1):
         r = one_run(i, args.busy or i > args.runs - args.busy_last, args.keep, args.logs, commit)
         runs.append(r)
-        print(f"run {i}: exit {r.status}, {r.wall_s:.0f} s wall, suite {r.suite_s:.0f} s, {r.counts}  (log {r.log})",
+        kept = f"; its tests' folders in {r.kept_tmp}" if r.kept_tmp is not None else ""
+        print(f"run {i}: exit {r.status}, {r.wall_s:.0f} s wall, suite {r.suite_s:.0f} s, {r.counts}  (log {r.log}{kept})",
               flush=True)
     print()
     print(table(runs))

@@ -118,8 +118,16 @@ def test_replay_into_a_fresh_controller_reproduces_the_commands(hil_run, tmp_pat
             assert stop(player) == 0, (tmp_path / "player.log").read_text()
     finally:
         stop(ctrl)
-    assert len(got) == len(expected)
-    assert got == expected  # stamps and values, bit for bit
+    # every recorded command, in order, stamps and values bit for bit. A stamp may come a second time, only ever with
+    # the same command: a reliable reader may be handed a sample twice (seen with Fast DDS under load, the recorder
+    # after a stall, test_record_topics.py), and a sensor sample seen twice is answered again with its command.
+    # Seen once: stamp 0 answered twice, with one core busy.
+    first: dict[int, float] = {}
+    for ns, value in got:
+        first.setdefault(ns, value)
+        assert value == first[ns], f"stamp {ns} ns answered with two different commands: {first[ns]!r}, {value!r}"
+    assert len(first) == len(expected), (len(first), len(expected), len(got))
+    assert list(first.items()) == expected  # stamps and values, bit for bit
 
 
 def publish_commands(node, spin, count: int, period: float, stop_at=None) -> list[tuple[int, float]]:

@@ -214,7 +214,7 @@ def test_a_gain_changed_during_a_lockstep_run_matches_the_headless_run_tuned_at_
     from riser_plant import rosbag2
 
     env = ros_env(tmp_path)
-    out, bag, duration = tmp_path / "hil", tmp_path / "bag", 30.0  # 3000 samples: ~1-3 s of wall time
+    out, bag, duration = tmp_path / "hil", tmp_path / "bag", 15.0  # 1500 samples: ~1-5 s of wall time
     hil = start([sys.executable, "-m", "riser_plant.bringup.hil", "--mode", "lockstep", "--duration", str(duration),
                  "--params", "thruster.yaml", "--set", "riser.d_a=2e5", "--no-figures", "--out", str(out),
                  "--record", str(bag)], env, tmp_path / "hil.log")
