@@ -118,16 +118,23 @@ def test_replay_into_a_fresh_controller_reproduces_the_commands(hil_run, tmp_pat
             assert stop(player) == 0, (tmp_path / "player.log").read_text()
     finally:
         stop(ctrl)
-    # every recorded command, in order, stamps and values bit for bit. A stamp may come a second time, only ever with
-    # the same command: a reliable reader may be handed a sample twice (seen with Fast DDS under load, the recorder
-    # after a stall, test_record_topics.py), and a sensor sample seen twice is answered again with its command.
-    # Seen once: stamp 0 answered twice, with one core busy.
+    # every recorded command, in order, stamps and values bit for bit. A stamp may come a second time, in the bag or
+    # in the replay, only ever with the same command: a sample the plant re-sent (no thrust within
+    # hil.resend_timeout of wall time, a stall) is in the bag twice and answered twice; a reliable reader may be
+    # handed a sample twice (Fast DDS under load, test_record_topics.py). Seen: the bag with t = 1.742 s twice (a
+    # re-send), and a replay with stamp 0 answered twice against a bag with it once, both with one core busy.
+    answers, recorded = distinct(got, "the replay"), distinct(expected, "the bag")
+    assert len(answers) == len(recorded), (len(answers), len(recorded), len(got), len(expected))
+    assert answers == recorded  # stamps and values, bit for bit
+
+
+def distinct(commands: list[tuple[int, float]], where: str) -> list[tuple[int, float]]:
+    """(stamp, command) in order of first appearance; a stamp seen again must carry the same command."""
     first: dict[int, float] = {}
-    for ns, value in got:
+    for ns, value in commands:
         first.setdefault(ns, value)
-        assert value == first[ns], f"stamp {ns} ns answered with two different commands: {first[ns]!r}, {value!r}"
-    assert len(first) == len(expected), (len(first), len(expected), len(got))
-    assert list(first.items()) == expected  # stamps and values, bit for bit
+        assert value == first[ns], f"{where}: stamp {ns} ns with two different commands, {first[ns]!r} and {value!r}"
+    return list(first.items())
 
 
 def publish_commands(node, spin, count: int, period: float, stop_at=None) -> list[tuple[int, float]]:
