@@ -7,6 +7,7 @@ The npm packages are the ones locked in tests/js/package-lock.json, installed wi
 (.venv/js; `make test` does it first, this module does it if it is missing). ROS domain 206."""
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -241,10 +242,26 @@ def test_the_bridge_runs_every_thread_on_sched_idle_by_default(tmp_path):
             except ProcessLookupError:  # a thread that ended meanwhile
                 pass
         assert len(policies) > 4 and set(policies.values()) == {os.SCHED_IDLE}, policies
-    finally:  # killed: on a machine the suite keeps busy a process on SCHED_IDLE may take long to end by itself
-        if live.poll() is None:
-            live.kill()
-            live.wait(timeout=10)
+    finally:
+        end_idle_process(live)
+
+
+def end_idle_process(proc: subprocess.Popen) -> None:
+    """SIGKILL a process whose threads run SCHED_IDLE and wait for its end. A killed task still has to be scheduled
+    to exit, in its own CPU class: with both cores busy (the suite and one busy process) an idle-class process
+    was not gone 10 s after SIGKILL. So its threads are put back to SCHED_OTHER first where this process may do
+    that (root, or an RLIMIT_NICE that allows nice 0), and the wait is bounded generously either way."""
+    if proc.poll() is not None:
+        return
+    with contextlib.suppress(OSError):
+        for tid in os.listdir(f"/proc/{proc.pid}/task"):
+            with contextlib.suppress(OSError):
+                os.sched_setscheduler(int(tid), os.SCHED_OTHER, os.sched_param(0))
+    proc.kill()
+    try:
+        proc.wait(timeout=120)
+    except subprocess.TimeoutExpired:
+        raise AssertionError(f"riser-live (pid {proc.pid}, SCHED_IDLE) had not ended 120 s after SIGKILL") from None
 
 
 def test_small_pieces():
