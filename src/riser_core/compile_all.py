@@ -19,7 +19,9 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
+from typing import Any
 
 # (controller, control period [s], parameter files) that reach every law of the registry through both drivers,
 # and the Kalman estimator with the sensor models on (sensors.yaml: its per-sample update and the fused loops'
@@ -52,20 +54,28 @@ def compile_shared() -> float:
     return time.monotonic() - t0
 
 
-def compile_group(integrator: str) -> tuple[str, float]:
-    """Run every case of CASES briefly with `integrator` (fd or exact) and warm the per-sample kernels.
-
-    Returns (integrator, seconds)."""
+def case_scenarios(integrator: str) -> Iterator[tuple[str, Any]]:
+    """(label, a 0.02 s Scenario) for every case of CASES that runs with `integrator` (fd or exact): what
+    compile_group drives, and what tests/core/test_compile_all.py checks the types of."""
     from .params import load_params
-    from .runs.simulation import Scenario, run
+    from .runs.simulation import Scenario
 
-    t0 = time.monotonic()
     for name, period, files in CASES:
         if integrator == "exact" and period == 0.0:
             continue  # the exact integrator needs a sampled controller
         params = load_params(files, sets=[f"control.controller={name}", f"control.period={period}",
                                           f"grid.integrator={integrator}", "output.period=0.01"])
-        sc = Scenario(params, 0.02)
+        yield f"{name} {files}", Scenario(params, 0.02)
+
+
+def compile_group(integrator: str) -> tuple[str, float]:
+    """Run every case of CASES briefly with `integrator` (fd or exact) and warm the per-sample kernels.
+
+    Returns (integrator, seconds)."""
+    from .runs.simulation import run
+
+    t0 = time.monotonic()
+    for _, sc in case_scenarios(integrator):
         run(sc)
         sc.plant.warm_up()
         sc.controller.warm_up()

@@ -11,16 +11,12 @@ from __future__ import annotations
 import numba
 import pytest
 
-from riser_core.compile_all import CASES, GROUPS, shared_scenario
-from riser_core.params import load_params
+from riser_core.compile_all import GROUPS, case_scenarios, shared_scenario
 from riser_core.runs.simulation import Scenario
 
 
-def fused_loop_types(name: str, period: float, files: tuple[str, ...], integrator: str) -> tuple:
+def fused_loop_types(sc: Scenario) -> tuple:
     """numba's types of the object arrays a headless run hands to its fused loop (runs/simulation.run)."""
-    params = load_params(files, sets=[f"control.controller={name}", f"control.period={period}",
-                                      f"grid.integrator={integrator}", "output.period=0.01"])
-    sc = Scenario(params, 0.02)
     return tuple(numba.typeof(a) for a in (sc.plant.arrays, sc.controller.arrays, sc.actuator.arrays,
                                            sc.faults.arrays, sc.sensors.arrays))
 
@@ -28,10 +24,8 @@ def fused_loop_types(name: str, period: float, files: tuple[str, ...], integrato
 @pytest.mark.parametrize("integrator", GROUPS)
 def test_every_case_of_the_kernel_compile_shares_one_specialisation_of_the_fused_loop(integrator: str) -> None:
     seen: dict[tuple, str] = {}
-    for name, period, files in CASES:
-        if integrator == "exact" and period == 0.0:
-            continue  # the exact integrator needs a sampled controller
-        seen.setdefault(fused_loop_types(name, period, files, integrator), f"{name} {files}")
+    for label, sc in case_scenarios(integrator):
+        seen.setdefault(fused_loop_types(sc), label)
     assert len(seen) == 1, (f"{len(seen)} different argument types of the {integrator} fused loop, each a compilation "
                             f"of its own: {list(seen.values())}")
 
@@ -48,9 +42,5 @@ def test_the_shared_kernels_compiled_first_are_the_ones_every_case_calls(integra
     """compile_all compiles the laws, the estimator and the sensor models once, on shared_scenario(), before the
     groups; a case that handed them other types would compile them again in both groups."""
     shared = per_sample_kernel_types(shared_scenario())
-    for name, period, files in CASES:
-        if integrator == "exact" and period == 0.0:
-            continue
-        params = load_params(files, sets=[f"control.controller={name}", f"control.period={period}",
-                                          f"grid.integrator={integrator}", "output.period=0.01"])
-        assert per_sample_kernel_types(Scenario(params, 0.02)) == shared, (name, files)
+    for label, sc in case_scenarios(integrator):
+        assert per_sample_kernel_types(sc) == shared, label
