@@ -6,9 +6,9 @@ float rule instead: `1e-4`, `1E6`, `.5`, `-2.5e+3`, `+1.`, `.inf`, `.nan` are fl
 names are read as before.
 
 Where PyYAML has its libyaml binding (its wheels do), the document is scanned and parsed by libyaml
-(`yaml.CSafeLoader`), ten to twenty times faster than the pure-Python parser: the paper defaults alone took
-~70 ms of CPU to read in Python, in every process that loads parameters (each node, each command line run,
-each test that builds a scenario). The resolver and the constructor, where the float rule lives, are the same
+(`yaml.CSafeLoader`), about six times faster than the pure-Python parser: reading the paper defaults took
+14 ms of CPU in Python and 2 ms with libyaml (quiet 2-core machine), in every process that loads parameters
+(each node, each command line run, each test that builds a scenario). The resolver and the constructor, where the float rule lives, are the same
 Python classes either way, so both read every document alike.
 """
 from __future__ import annotations

@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+
 import numpy as np
 import pytest
 

@@ -47,8 +47,9 @@ def record_row(row, t, p, dx, tau, d, st):
 @njit(cache=True)
 def record_field(field, k, p):
     """field[k, :] = p as a loop. A slice assignment from an array compiles numba's shape-mismatch error (its
-    message formatted with str and unicode concatenation) into the kernel: ~4 s of each fused loop's compile
-    and a larger cache entry for every process to load. Each row has the length of p (runs/simulation.run allocates (rows, N + 1))."""
+    message formatted with str and unicode concatenation) into the kernel: 2-4.6 s of each fused loop's compile
+    (measured) and a larger cache entry for every process to load. Each row has the length of p
+    (runs/simulation.run allocates (rows, N + 1))."""
     row = field[k]
     if row.shape[0] != p.shape[0]:
         raise ValueError("record_field: the field row and the plant state differ in length")
