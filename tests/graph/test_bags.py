@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bag_helpers import VENV_BIN, ros_env, ros_node, start, stop, wait_for_text
+from bag_helpers import VENV_BIN, distinct, ros_env, ros_node, start, stop, wait_for_text
 from riser_plant import rosbag2
 from riser_core.runs.outputs import read_trace
 
@@ -126,15 +126,6 @@ def test_replay_into_a_fresh_controller_reproduces_the_commands(hil_run, tmp_pat
     answers, recorded = distinct(got, "the replay"), distinct(expected, "the bag")
     assert len(answers) == len(recorded), (len(answers), len(recorded), len(got), len(expected))
     assert answers == recorded  # stamps and values, bit for bit
-
-
-def distinct(commands: list[tuple[int, float]], where: str) -> list[tuple[int, float]]:
-    """(stamp, command) in order of first appearance; a stamp seen again must carry the same command."""
-    first: dict[int, float] = {}
-    for ns, value in commands:
-        first.setdefault(ns, value)
-        assert value == first[ns], f"{where}: stamp {ns} ns with two different commands, {first[ns]!r} and {value!r}"
-    return list(first.items())
 
 
 def publish_commands(node, spin, count: int, period: float, stop_at=None) -> list[tuple[int, float]]:

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from bag_helpers import VENV_BIN, ros_env, ros_node, start, stop, wait_for_text
+from bag_helpers import VENV_BIN, distinct, ros_env, ros_node, start, stop, wait_for_text
 from riser_plant import rosbag2
 
 
@@ -182,12 +182,9 @@ def test_a_recorder_stopped_while_900_clocks_go_out_still_records_every_one(tmp_
         got.setdefault(topic, []).append((stamp_of[topic](data), data))
     for topic, want in sent.items():
         rows = got.get(topic, [])
-        first: dict[int, bytes] = {}
-        for ns, data in rows:
-            first.setdefault(ns, data)
-            # a reliable reader may be handed a sample a second time (seen with Fast DDS after such a stall: the
-            # metrics' samples once at the resume and again with the repair): only ever a byte-identical copy
-            assert data == first[ns], f"{topic}: two different messages stamped {ns} ns"
+        # a reliable reader may be handed a sample a second time (seen with Fast DDS after such a stall: the
+        # metrics' samples once at the resume and again with the repair): only ever a byte-identical copy
+        first = dict(distinct(rows, f"{topic}: two messages stamped (ns)"))
         missing = [ns for ns in want if ns not in first]
         assert not missing and list(first) == want, \
             (f"{topic}: {len(missing)} of {len(want)} missing from the bag (first missing: {missing[:5]}), "

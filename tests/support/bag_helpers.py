@@ -77,3 +77,14 @@ def ros_node(domain: int, tmp: Path, name: str = "bag_test"):
         executor.shutdown()
         node.destroy_node()
         rclpy.shutdown()
+
+
+def distinct(items, where: str) -> list:
+    """(key, value) pairs in order of first appearance, each key once. A reliable reader may be handed a sample
+    twice, and a re-sent sample is recorded and answered twice: a key seen again must carry the same value
+    (AssertionError naming `where` and both values otherwise)."""
+    first: dict = {}
+    for key, value in items:
+        first.setdefault(key, value)
+        assert value == first[key], f"{where}: {key} with two different values, {first[key]!r} and {value!r}"
+    return list(first.items())
