@@ -182,7 +182,16 @@ class Graph:
 
     def check(self, start: int = 0, end: int | None = None) -> list[str]:
         """The oracle on thrust[start:end] (a driver process's messages, its play starting at zero): the thrust
-        follows only the controller's (verifying) commands; no 1e9 N anywhere."""
+        follows only the controller's (verifying) commands; no 1e9 N anywhere.
+
+        The probe hears a command and the thrust answering it on two topics from two writers, in no set order:
+        on a loaded machine the last thrust can arrive before its command. So the oracle first waits for a
+        verifying command stamped at or after the last thrust it judges; one writer's reliable samples arrive
+        in order, so every earlier command of the controller is in the record then."""
+        end = len(self.thrust) if end is None else end
+        last = self.thrust[end - 1][0]
+        self.wait(lambda: any(ok and ns >= last for ns, _, _, ok in reversed(self.commands)), 30,
+                  f"a command of the controller stamped at or after the last thrust judged ({last} ns)")
         commanded = {ns: gamma for ns, gamma, _, ok in self.commands if ok}
         assert all(gamma < FORCE for gamma in commanded.values())
         labels = replay(self.thrust[start:end], commanded, Actuator.from_params(self.params))
