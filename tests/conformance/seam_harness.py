@@ -12,7 +12,7 @@ The suite's parameters: paper.yaml with hil.mode = realtime (a driver's watchdog
 every graph with hardware in it), hil.watchdog_timeout = WATCHDOG, hil.autostart = false (the suite
 drives the lifecycle), hil.command_key = a fresh key file of the suite (the probe signs every command with it,
 riser_msgs_py.command_auth, and the driver must verify it), a drive-side timeout equal to the watchdog, and a generous I/O budget for a driver
-(modbus.io_budget = 0.2 s: the suite checks values, not timing; bench/modbus.py measures the timing).
+(modbus.io_budget = 0.5 s: the suite checks values, not timing; bench/modbus.py measures the timing).
 """
 from __future__ import annotations
 
@@ -28,7 +28,10 @@ from helpers import params_with
 from rosutil import start, stop, wait_for
 from riser_core.params import load_params, merge, to_ros_yaml
 
-WATCHDOG = 0.4  # [s] hil.watchdog_timeout (and modbus.drive_timeout) of the suite
+# [s] hil.watchdog_timeout (and modbus.drive_timeout) of the suite: each test sends its commands one after the
+# other, every one answered before the next, and a stall of the probe or the driver longer than this between two
+# commands zeroes the thrust and restarts the play (a loaded 2-core machine stalls a process for half a second)
+WATCHDOG = 1.0
 RECONNECT = 2.0  # [s] modbus.reconnect_timeout of the suite
 SOURCE = "controller"  # hil.command_source: the probe is the configured command source (node name, signer)
 B = 3.0e6  # paper.yaml's true backlash crossing [N] (backlash.varrho = 1, no thruster limits)
@@ -39,7 +42,7 @@ DOMAINS = {"backlash_actuator": _BASE, "modbus_thruster": _BASE + 1, "third_part
 def suite_params(**extra) -> dict:
     return merge(params_with(), {"hil.mode": "realtime", "hil.watchdog_timeout": WATCHDOG, "hil.autostart": False,
                                  "modbus.drive_timeout": WATCHDOG, "modbus.reconnect_timeout": RECONNECT,
-                                 "modbus.backoff_max": 0.2, "modbus.io_budget": 0.2, **extra}, "conformance suite")
+                                 "modbus.backoff_max": 0.2, "modbus.io_budget": 0.5, **extra}, "conformance suite")
 
 
 def seam_env(tmp: Path, domain: int) -> dict:
