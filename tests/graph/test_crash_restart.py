@@ -93,7 +93,7 @@ def crash_run(tmp_path_factory):
         stop(hil)
         if restarted is not None:
             facts["restarted_status"] = stop(restarted)
-    facts.update(out=out, bag=bag, tmp=tmp, reports=reports, killed_wall=killed_wall)
+    facts.update(out=out, bag=bag, tmp=tmp, reports=reports, killed_wall=killed_wall, restarted_wall=restarted_wall)
     return facts
 
 
@@ -123,11 +123,12 @@ def test_diagnostics_from_every_node_about_once_a_second(crash_run):
         for key in ("samples", "late_samples", "sample_rate_hz") if r["name"] == "plant" else ():
             float(r["values"][key])  # values parse as numbers
     assert set(NODES) <= set(by_node), sorted(by_node)
-    killed = crash_run["killed_wall"]
+    killed, restarted = crash_run["killed_wall"], crash_run["restarted_wall"]
     assert any(t < killed for t in by_node["controller"])  # the first controller reported before its SIGKILL
     for name in NODES:
-        # the controller: its second life (the restarted process); the others: the whole run
-        times = [t for t in by_node[name] if name != "controller" or t > killed]
+        # the controller: its second life (reports taken in after the restarted process was started: one the
+        # first controller sent just before the SIGKILL can be taken in after it); the others: the whole run
+        times = [t for t in by_node[name] if name != "controller" or t > restarted]
         span = times[-1] - times[0]
         assert len(times) >= (1 if name == "controller" else 3), (name, len(times))  # the second life is short
         # about 1 Hz (loosely: counts against the wall span seen, not a timing assert)
