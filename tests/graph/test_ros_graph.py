@@ -133,12 +133,16 @@ def test_the_three_nodes_exchange_stamped_messages(tmp_path, ros_ctx):
         node.create_subscription(JointState, c.PLANT_STATE, lambda m: got["state"].append(cv.read_joint_state(m)),
                                  c.QOS_MONITOR)
         done = wait_for(lambda: any(st["sample"] == 200 for st in got["state"]), 60, lambda: ex.spin_once(timeout_sec=0.05))
-        wait_for(lambda: len(got["thrust"]) >= 200, 2, lambda: ex.spin_once(timeout_sec=0.05))  # drain
+        # the last sample of each topic, before any writer is stopped (a sample still being repaired is lost with
+        # its writer); each topic has one writer, whose samples arrive in order: its last means all before it
+        drained = wait_for(lambda: all(398_000_000 in got[k] for k in ("disp", "cmd", "thrust")), 30,
+                           lambda: ex.spin_once(timeout_sec=0.05))
     finally:
         stop(*procs)
         ex.shutdown()
         node.destroy_node()
     assert done, (tmp_path / "plant.log").read_text()
+    assert drained, {k: max(got[k], default=None) for k in ("disp", "cmd", "thrust")}
     stamps = sorted(got["cmd"])
     # stamped with simulation time, one per 2 ms sample, to the end of the 0.4 s run
     assert stamps[-1] == 398_000_000 and np.all(np.diff(stamps) == 2_000_000)
@@ -206,6 +210,7 @@ def test_actuator_watchdog_and_lifecycle(tmp_path, ros_ctx):
     from geometry_msgs.msg import WrenchStamped
     from lifecycle_msgs.msg import Transition
     from lifecycle_msgs.srv import ChangeState
+    from rclpy.duration import Duration
     from rclpy.node import Node
 
     from riser_msgs_py import contract as c
@@ -301,6 +306,8 @@ def test_actuator_watchdog_and_lifecycle(tmp_path, ros_ctx):
         ignored = ms * 1_000_000
         sent.add(ignored)
         pub.publish(cv.wrench_msg(2.0e7, ignored))  # applied, it would leave the play at 1.7e7
+        # taken in while inactive (a sample repaired after the activation request would reach an active driver)
+        assert pub.wait_for_all_acked(Duration(seconds=30)), "the driver did not take the command sent while inactive"
         transition(Transition.TRANSITION_ACTIVATE)
         ms += 1
         # from 2e6 (or 0, if a watchdog zero came first) 1e7 gives 7e6; after the ignored 2e7 it would give 1.3e7
