@@ -124,11 +124,13 @@ def test_bad_samples_never_reach_the_law_and_the_controller_holds_then_resumes(t
                 assert any(guard.check_stale(i * guard.cfg.check_period, ns) for i in range(1, 10))
             assert gamma == guard.answer(ns, Verdict(False, "stale", 0)), k
             assert gamma == math.copysign(max(0.0, abs(g29) - RATE * (k - 30) * 0.01), g29), k
-        # the gauge is back. Its first message comes last (the plant publishes displacement, slope, shear), when
-        # sample 40 has been answered already (safe command: a dead sensor's next message cannot be told from one
-        # in flight); sample 41 completes and the law runs, its differences bridged over 12 periods
-        ns, gamma, _ = send(40, signals(40))
+        # the gauge is back. Its first message comes after sample 40 has been answered (safe command: a dead
+        # sensor's next message cannot be told from one in flight): the test sends it only once that answer is in,
+        # three writers' messages having no set order; sample 41 completes and the law runs, its differences
+        # bridged over 12 periods
+        ns, gamma, _ = send(40, signals(40), sensors=(0, 1))
         assert gamma == guard.answer(ns, Verdict(False, "stale", 0))
+        send(40, signals(40), sensors=(2,), wait=False)
         assert send(41, signals(41))[1] == expect(41, signals(41))
         assert math.isfinite(ctrl.state.sum())
         # then nothing at all: a stale episode is reported; there is no sample to answer
