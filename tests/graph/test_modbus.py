@@ -163,7 +163,10 @@ def _progress(path: Path) -> float:
 
 
 def test_the_drive_killed_and_restarted_mid_run_the_driver_reconnects_and_the_run_goes_on(tmp_path, comparison_runs):
-    duration = 10.0
+    """An open-ended realtime run (hil.duration only a bound): the drive SIGKILLed 2 s in, a new one started on
+    the same port; once the driver is up again and the run has gone on 2 s of simulated time more, the test ends
+    it with SIGINT (riser-hil writes what it received). Events, not a duration the new drive must beat."""
+    bound = 300.0
     pfile = tmp_path / "drive.yaml"
     from helpers import params_with
 
@@ -172,7 +175,7 @@ def test_the_drive_killed_and_restarted_mid_run_the_driver_reconnects_and_the_ru
     out, progress = tmp_path / "run", tmp_path / "hil.stderr"
     with open(progress, "w") as fh:
         hil = subprocess.Popen(HIL + ["--actuator", "modbus", "--modbus-address", f"127.0.0.1:{port}", "--mode",
-                                      "realtime", "--duration", str(duration), "--no-figures", "--out", str(out),
+                                      "realtime", "--duration", str(bound), "--no-figures", "--out", str(out),
                                       "--set", "modbus.reconnect_timeout=60"],
                                env=env_for(tmp_path, 143), stdout=subprocess.PIPE, stderr=fh, text=True, cwd=tmp_path)
     driver_log = out / "logs" / "modbus_thruster.log"
@@ -186,18 +189,25 @@ def test_the_drive_killed_and_restarted_mid_run_the_driver_reconnects_and_the_ru
         # a new drive on the same port: its start-up (seconds) is the time the driver has none
         drive, _ = emulator(tmp_path, "--params", str(pfile), port=port, name="emulator2")
         procs.append(drive)
+        assert wait_for(lambda: "up again (reconnect " in driver_log.read_text() or hil.poll() is not None, 120), \
+            driver_log.read_text()
+        assert hil.poll() is None, "the run ended before the driver reconnected: " + progress.read_text()[-2000:]
+        resumed = _progress(progress)
+        assert wait_for(lambda: _progress(progress) >= resumed + 2.0 or hil.poll() is not None, 120), \
+            progress.read_text()[-2000:]
+        hil.send_signal(signal.SIGINT)  # the end of the run
         stdout, _ = hil.communicate(timeout=300)
     finally:
         if hil.poll() is None:
             hil.send_signal(signal.SIGINT)
             hil.wait(timeout=60)
         stop(*procs)
-    assert hil.returncode == 0, progress.read_text()[-2000:] + stdout
+    assert hil.returncode == 130, progress.read_text()[-2000:] + stdout  # ended by the SIGINT, results written
     log = driver_log.read_text()
     assert "down" in log and "up again (reconnect " in log, log
     trace = read_trace(out / "trace.csv")
     t, tau = trace["t"], trace["tau"]
-    assert t[-1] == pytest.approx(duration) and np.allclose(np.diff(t), 0.05)  # every row: the run went on
+    assert t[0] == 0.0 and t[-1] >= resumed + 1.0 and np.allclose(np.diff(t), 0.05)  # every row: the run went on
     zero = tau == 0.0
     # the longest run of exactly zero thrust: while the drive was dead (>= 0.5 s), after it was killed
     best, run, end = 0, 0, 0
