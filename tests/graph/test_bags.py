@@ -109,10 +109,13 @@ def test_replay_into_a_fresh_controller_reproduces_the_commands(hil_run, tmp_pat
             player = start([str(VENV_BIN / "riser-bag"), "play", str(bag.folder), "--topics", *SENSORS], env,
                            tmp_path / "player.log")
             expected = commands(bag)
-            spin(120, lambda: len(got) >= len(expected) or player.poll() is not None)
+            # counted by stamp: a stamp answered twice (below) must not stand in for the last answer still to come
+            stamps = len({ns for ns, _ in expected})
+            answered = lambda: len({ns for ns, _ in got})  # noqa: E731
+            spin(120, lambda: answered() >= stamps or player.poll() is not None)
             # the controller answers the replayed burst at its own pace (27 of 3000 still to come 2 s after the
             # player ended, with one core busy elsewhere): wait for the answers, not for a time
-            spin(60, lambda: len(got) >= len(expected))
+            spin(60, lambda: answered() >= stamps)
             # the player ends by itself once everything was acknowledged: a SIGINT now would land in its clean-up
             spin(60, lambda: player.poll() is not None)
             assert stop(player) == 0, (tmp_path / "player.log").read_text()
@@ -131,6 +134,7 @@ def test_replay_into_a_fresh_controller_reproduces_the_commands(hil_run, tmp_pat
 def publish_commands(node, spin, count: int, period: float, stop_at=None) -> list[tuple[int, float]]:
     """Publish `count` commands (stamp = publish wall time) and joint states; returns (stamp ns, force)."""
     from geometry_msgs.msg import WrenchStamped
+    from rclpy.duration import Duration
     from sensor_msgs.msg import JointState
 
     from riser_msgs_py import contract as c
@@ -149,8 +153,13 @@ def publish_commands(node, spin, count: int, period: float, stop_at=None) -> lis
             pub_state.publish(cv.joint_state(mon.PLANT_STATE_FIELDS, (value, 0.5, -1e-7, k, 2.0, k), ns))
         sent.append((ns, value))
         if stop_at is not None and stop_at(k):
-            break
+            return sent
+        if k % 500 == 499:  # the writer keeps the last QOS_CONTROL.depth (1000): a stalled reader misses none
+            assert pub.wait_for_all_acked(Duration(seconds=30)), f"the recorder did not take the first {k + 1} commands"
         time.sleep(period)
+    # before the writer goes: a sample not yet acknowledged would be lost with it
+    assert pub.wait_for_all_acked(Duration(seconds=30)) and pub_state.wait_for_all_acked(Duration(seconds=30)), \
+        "the recorder did not take every message"
     return sent
 
 

@@ -97,6 +97,7 @@ def test_the_plant_rejects_non_finite_thrust_and_a_diverging_run_stops_with_fina
     import rclpy
     from geometry_msgs.msg import PointStamped, Vector3Stamped, WrenchStamped
     from nav_msgs.msg import Path as PathMsg
+    from rclpy.duration import Duration
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
@@ -143,6 +144,8 @@ def test_the_plant_rejects_non_finite_thrust_and_a_diverging_run_stops_with_fina
                         spin=lambda: rclpy.spin_once(node, timeout_sec=0.05))
         assert done, (tmp_path / "plant.log").read_text()
         wait_for(lambda: len(got["state"]) >= 11, 10, spin=lambda: rclpy.spin_once(node, timeout_sec=0.05))
+        # the recorder has every thrust this probe sent before the writer goes (an unacknowledged one is lost with it)
+        assert thrust.wait_for_all_acked(Duration(seconds=30)), "the recorder did not take every /riser/thrust"
         node.destroy_node()
     finally:
         rclpy.shutdown()
