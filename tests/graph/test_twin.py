@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hil_checks import LOCKSTEP_EQUALITY_ARGS, assert_reproduces_headless
+from hil_checks import LOCKSTEP_EQUALITY_ARGS, assert_reproduces_headless, cpu_times, skip_unless_the_machine_keeps_time
 from riser_plant import rosbag2
 from riser_core.runs.outputs import read_trace
 
@@ -54,15 +54,19 @@ def test_composed_realtime_run_closes_every_sample_and_writes_every_output_perio
     # at half real time (1 kHz samples 2 ms of wall time apart): what the composed graph closes and writes is the
     # point, on a machine where another process may hold a core (one busy core: 1531 of 2000 late at rtf 1); a
     # plant that closes its samples before their thrust arrives is ~all late at any rtf
+    before = cpu_times()
     riser_hil(tmp_path, "--composed", "--mode", "realtime", "--rtf", "0.5", "--controller", "he2011",
               "--control-period", "0.001", "--duration", "2", "--no-figures", "--out", str(tmp_path / "rt"))
     summary = json.loads((tmp_path / "rt" / "summary.json").read_text())
     assert summary["hil"]["plant"]["samples"] == 2000
-    late = summary["hil"]["plant"]["late_samples"]
-    assert late < 1000  # counted, never waited for; a plant that closes samples before their thrust gets ~all
     trace = read_trace(tmp_path / "rt" / "trace.csv")  # every output period, stamped in simulation time
     assert np.array_equal(trace["t"], np.arange(41) * 50_000_000 / 1e9)
     assert "run complete: t = 2 s, 2000 samples" in (tmp_path / "rt" / "logs" / "twin.log").read_text()
+    # the late count is a verdict on time: given only where the host left this VM its cores (seen: 1306 of 2000
+    # late with one core busy and the host taking 24 % of the CPU time); samples 2 ms of wall time apart
+    skip_unless_the_machine_keeps_time(summary, 0.002, "late samples of the composed realtime run", before)
+    late = summary["hil"]["plant"]["late_samples"]
+    assert late < 1000  # counted, never waited for; a plant that closes samples before their thrust gets ~all
 
 
 def _plain(value):
