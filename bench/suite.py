@@ -11,7 +11,9 @@ commit once at the start, so commits made while the runs go on do not change wha
 only, as CI sees it; the venv is built from the lock every time, exactly as `.ci/run` does. `--busy` starts `python -c "while True: pass"` for the
 duration of each run and stops it afterwards. The output ends with a Markdown table (one row a run) and the
 15 slowest tests of every run, as `make test` prints them (`--durations=15`). A failed run's pytest temporary
-folder (every test's node logs, bags and outputs) is copied next to its log, as runN-tmp.
+folder (every test's node logs, bags and outputs) is copied next to its log, as runN-tmp. Each row also gives
+the share of this VM's CPU time the host took during the run (steal, /proc/stat): on a shared host it moves the
+same commit's `make test` by a factor of two within an hour.
 """
 from __future__ import annotations
 
@@ -43,6 +45,23 @@ class Run:
     slowest: list[str] = field(default_factory=list)
     log: Path | None = None
     kept_tmp: Path | None = None  # a failed run's pytest temporary folder, copied (keep_pytest_tmp)
+    steal: float = float("nan")  # the host's share of this VM's CPU time during the run (host_share)
+
+
+def cpu_jiffies() -> tuple[int, int]:
+    """(steal, total) jiffies of all CPUs so far, from /proc/stat ((0, 0) where there is none)."""
+    try:
+        with open("/proc/stat") as fh:
+            fields = [int(v) for v in fh.readline().split()[1:9]]
+    except OSError:
+        return 0, 0
+    return (fields[7] if len(fields) > 7 else 0), sum(fields)
+
+
+def host_share(before: tuple[int, int], after: tuple[int, int]) -> float:
+    """The steal share of the CPU time between two cpu_jiffies() readings (nan if none passed)."""
+    total = after[1] - before[1]
+    return (after[0] - before[0]) / total if total > 0 else float("nan")
 
 
 def clone(dest: Path, commit: str) -> None:
@@ -68,11 +87,12 @@ def one_run(index: int, busy: bool, keep: bool, logs: Path, commit: str) -> Run:
         if busy:
             hog = subprocess.Popen([sys.executable, "-c", "while True: pass"])
         run.log = logs / f"run{index}.log"
-        t0 = time.monotonic()
+        t0, jiffies = time.monotonic(), cpu_jiffies()
         with open(run.log, "w") as fh:
             run.status = subprocess.run(["make", "test"], cwd=work / "repo", stdout=fh, stderr=subprocess.STDOUT,
                                         stdin=subprocess.DEVNULL).returncode
         run.wall_s = time.monotonic() - t0
+        run.steal = host_share(jiffies, cpu_jiffies())
     finally:
         if hog is not None:
             hog.kill()
@@ -105,10 +125,11 @@ def keep_pytest_tmp(dest: Path) -> Path | None:
 
 
 def table(runs: list[Run]) -> str:
-    rows = ["| run | load | result | make test wall | suite | counts |", "| --- | --- | --- | --- | --- | --- |"]
+    rows = ["| run | load | host steal | result | make test wall | suite | counts |",
+            "| --- | --- | --- | --- | --- | --- | --- |"]
     for r in runs:
         result = "pass" if r.status == 0 else f"FAIL (exit {r.status})"
-        rows.append(f"| {r.index} | {'one core busy' if r.busy else 'quiet'} | {result} | "
+        rows.append(f"| {r.index} | {'one core busy' if r.busy else 'quiet'} | {100 * r.steal:.0f} % | {result} | "
                     f"{r.wall_s / 60:.2f} min | {r.suite_s:.0f} s | {r.counts} |")
     return "\n".join(rows)
 
@@ -135,8 +156,8 @@ def main(argv: list[str] | None = None) -> int:
         r = one_run(i, args.busy or i > args.runs - args.busy_last, args.keep, args.logs, commit)
         runs.append(r)
         kept = f"; its tests' folders in {r.kept_tmp}" if r.kept_tmp is not None else ""
-        print(f"run {i}: exit {r.status}, {r.wall_s:.0f} s wall, suite {r.suite_s:.0f} s, {r.counts}  (log {r.log}{kept})",
-              flush=True)
+        print(f"run {i}: exit {r.status}, {r.wall_s:.0f} s wall, suite {r.suite_s:.0f} s, host steal "
+              f"{100 * r.steal:.0f} %, {r.counts}  (log {r.log}{kept})", flush=True)
     print()
     print(table(runs))
     for r in runs:
