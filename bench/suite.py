@@ -29,8 +29,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-# pytest's closing line of each phase (-q: no rule of '=' around it): "3 failed, 410 passed, ... in 412.3s (0:06:52)"
-SUMMARY = re.compile(r"^=*\s*(?P<text>\d+ (passed|failed|error)[^\n]*?) in (?P<secs>[\d.]+)s", re.M)
+# pytest's closing line of each phase (-q: no rule of '=' around it): "3 failed, 410 passed, ... in 412.3s (0:06:52)",
+# or one with skipped tests only ("3 skipped, 649 deselected in 49.9s": the timing phase on a host that took the CPU)
+SUMMARY = re.compile(r"^=*\s*(?P<text>\d+ (passed|failed|errors?|skipped|deselected)[^\n]*?) in (?P<secs>[\d.]+)s", re.M)
 SLOW_LINE = re.compile(r"^(?P<secs>[\d.]+)s (?P<what>call|setup|teardown)\s+(?P<test>\S+)", re.M)
 
 
