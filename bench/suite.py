@@ -29,6 +29,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "tests" / "support"))
+from host_cpu import cpu_times, steal_share  # noqa: E402  (standard library only)
+
 # pytest's closing line of each phase (-q: no rule of '=' around it): "3 failed, 410 passed, ... in 412.3s (0:06:52)",
 # or one with skipped tests only ("3 skipped, 649 deselected in 49.9s": the timing phase on a host that took the CPU)
 SUMMARY = re.compile(r"^=*\s*(?P<text>\d+ (passed|failed|errors?|skipped|deselected)[^\n]*?) in (?P<secs>[\d.]+)s", re.M)
@@ -46,23 +49,7 @@ class Run:
     slowest: list[str] = field(default_factory=list)
     log: Path | None = None
     kept_tmp: Path | None = None  # a failed run's pytest temporary folder, copied (keep_pytest_tmp)
-    steal: float = float("nan")  # the host's share of this VM's CPU time during the run (host_share)
-
-
-def cpu_jiffies() -> tuple[int, int]:
-    """(steal, total) jiffies of all CPUs so far, from /proc/stat ((0, 0) where there is none)."""
-    try:
-        with open("/proc/stat") as fh:
-            fields = [int(v) for v in fh.readline().split()[1:9]]
-    except OSError:
-        return 0, 0
-    return (fields[7] if len(fields) > 7 else 0), sum(fields)
-
-
-def host_share(before: tuple[int, int], after: tuple[int, int]) -> float:
-    """The steal share of the CPU time between two cpu_jiffies() readings (nan if none passed)."""
-    total = after[1] - before[1]
-    return (after[0] - before[0]) / total if total > 0 else float("nan")
+    steal: float = float("nan")  # the host's share of this VM's CPU time during the run (host_cpu.steal_share)
 
 
 def clone(dest: Path, commit: str) -> None:
@@ -88,12 +75,12 @@ def one_run(index: int, busy: bool, keep: bool, logs: Path, commit: str) -> Run:
         if busy:
             hog = subprocess.Popen([sys.executable, "-c", "while True: pass"])
         run.log = logs / f"run{index}.log"
-        t0, jiffies = time.monotonic(), cpu_jiffies()
+        t0, jiffies = time.monotonic(), cpu_times()
         with open(run.log, "w") as fh:
             run.status = subprocess.run(["make", "test"], cwd=work / "repo", stdout=fh, stderr=subprocess.STDOUT,
                                         stdin=subprocess.DEVNULL).returncode
         run.wall_s = time.monotonic() - t0
-        run.steal = host_share(jiffies, cpu_jiffies())
+        run.steal = steal_share(jiffies)
     finally:
         if hog is not None:
             hog.kill()

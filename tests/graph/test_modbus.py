@@ -13,7 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hil_checks import cpu_times, skip_unless_the_machine_keeps_time
+from hil_checks import skip_unless_the_machine_keeps_time
+from host_cpu import cpu_times
 from rosutil import pid_alive, start, stop, wait_for
 from riser_core.runs.outputs import read_trace
 from riser_core.params import merge, to_ros_yaml

@@ -18,8 +18,9 @@ import numpy as np
 import pytest
 
 from helpers import params_with
-from hil_checks import (COMMON_ARGS, EQUALITY_CASES, assert_reproduces_headless, checkpoint_stamp, cpu_times,
+from hil_checks import (COMMON_ARGS, EQUALITY_CASES, assert_reproduces_headless, checkpoint_stamp,
                         skip_unless_the_machine_keeps_time)
+from host_cpu import cpu_times
 from rosutil import REPO, node_cmd, pid_alive, ros_env, start, stop, wait_for, wardens_of
 from riser_core.plant.actuator import Actuator
 from riser_core.runs.outputs import read_trace

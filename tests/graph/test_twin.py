@@ -13,7 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hil_checks import LOCKSTEP_EQUALITY_ARGS, assert_reproduces_headless, cpu_times, skip_unless_the_machine_keeps_time
+from hil_checks import LOCKSTEP_EQUALITY_ARGS, assert_reproduces_headless, skip_unless_the_machine_keeps_time
+from host_cpu import cpu_times
 from riser_plant import rosbag2
 from riser_core.runs.outputs import read_trace
 

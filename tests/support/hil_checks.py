@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from host_cpu import steal_share
 from riser_core.control import checkpoint
 from riser_core.errors import ConfigError
 from riser_core.runs.outputs import read_trace
@@ -66,17 +67,9 @@ MACHINE_ROUND_TRIP_SHARE = 0.25  # a realtime verdict needs the round trip's med
 MACHINE_STEAL_SHARE = 0.10  # ... unless the host left this VM its cores (steal at most a tenth of its CPU time)
 
 
-def cpu_times() -> tuple[int, int]:
-    """(steal, total) jiffies of all CPUs so far (/proc/stat): the host's share of this VM's time is the
-    difference of two readings."""
-    with open("/proc/stat") as fh:
-        fields = [int(v) for v in fh.readline().split()[1:]]
-    return fields[7] if len(fields) > 7 else 0, sum(fields[:8])
-
-
 def skip_unless_the_machine_keeps_time(summary: dict, period: float, what: str, since: tuple[int, int]) -> None:
     """Skip a realtime verdict the machine could not give: when the host took more than a tenth of this VM's
-    CPU time during the run (steal, from `since` = cpu_times() before it) and the graph's round trip (the
+    CPU time during the run (steal, from `since` = host_cpu.cpu_times() before it) and the graph's round trip (the
     plant's latency p50: state out, thrust back) took more than a quarter of the sample period. Both: a slow
     round trip alone is also what a mispaced plant gives (ten times ahead, its samples queue), and that must
     still fail. On the 2-core VM the p50 is ~0.7 ms at 10 ms and steal 0-5 % when the host leaves it the
@@ -84,8 +77,7 @@ def skip_unless_the_machine_keeps_time(summary: dict, period: float, what: str, 
     alike). The skip says what was measured."""
     import pytest
 
-    steal, total = (now - then for now, then in zip(cpu_times(), since))
-    share = steal / total if total > 0 else 0.0
+    share = steal_share(since)  # nan if no CPU time passed: no skip
     p50 = float(summary["hil"]["plant"]["latency_p50"])
     if share > MACHINE_STEAL_SHARE and p50 > MACHINE_ROUND_TRIP_SHARE * period:
         pytest.skip(f"{what}: the host took {100 * share:.0f} % of this machine's CPU time during the run and the "
